@@ -97,17 +97,18 @@ fn mode(m: SearchMode) -> String {
 
 fn restore(r: &mograph_golden::RestoreOpts) -> String {
     format!(
-        "RestoreOptions {{ blend: {}, smooth_sigma: {}, smooth_radius: {} }}",
+        "RestoreOptions {{ blend: {}, smooth_sigma: {}, smooth_radius: {}, transition: Transition::{:?} }}",
         r.blend,
         f(r.smooth_sigma),
-        r.smooth_radius
+        r.smooth_radius,
+        r.transition
     )
 }
 
 /// The golden queries as Rust statics, and the arena they need.
 fn golden_code(g: &Golden, blob: &Blob) -> (String, usize) {
     let mut s = String::from(
-        "use mograph_runtime::restore::RestoreOptions;\n\
+        "use mograph_runtime::restore::{RestoreOptions, Transition};\n\
          use mograph_runtime::search::{CompletionOptions, PredictionOptions, SearchMode};\n",
     );
     let mut qs = String::new();
@@ -181,7 +182,7 @@ fn golden_code(g: &Golden, blob: &Blob) -> (String, usize) {
                     "Query::Predict {{ history: &H{i}, horizon: {horizon}, k: {k}, \
                      options: PredictionOptions {{ max_jumps: {}, beam: {}, start_candidates: {}, \
                      start_pool: {}, search: {}, alpha: {}, min_segment: {}, max_overlap: {}, \
-                     finished: {} }}, restore: {} }},",
+                     finished: {}, spread_pool: {} }}, restore: {} }},",
                     o.max_jumps,
                     o.beam,
                     o.start_candidates,
@@ -191,6 +192,7 @@ fn golden_code(g: &Golden, blob: &Blob) -> (String, usize) {
                     o.min_segment,
                     f(o.max_overlap),
                     o.finished,
+                    o.spread_pool,
                     restore(r)
                 )
                 .unwrap();

@@ -4,6 +4,7 @@ use crate::blob::BlobContents;
 use crate::graph::{self, Database, EdgeKind, GraphOptions, SeqRange};
 use crate::index::{build_index, IndexOptions};
 use crate::ingest::{self, canonical, IngestError, LoadOptions, Motion};
+use crate::transition::TrainOptions;
 use anyhow::{bail, Context};
 use mograph_runtime::blob::edge_kind;
 use std::path::PathBuf;
@@ -20,6 +21,42 @@ pub struct BuildOptions {
     pub skip_bad: bool,
     /// Pose-search index parameters (`None`: no index, exact search only).
     pub index: Option<IndexOptions>,
+    /// Where the blob's transition network comes from.
+    pub transition: NetSource,
+}
+
+/// Where the blob's transition network comes from (restore blends jumps without one).
+#[derive(Clone, Debug, Default)]
+pub enum NetSource {
+    /// No network.
+    #[default]
+    None,
+    /// An encoded `TRANSITION_NET` section (`mograph train-transitions --out`, or a blob's).
+    Section(Vec<u8>),
+    /// Train one on the loaded takes (needs the `train` feature).
+    Train(TrainOptions),
+    /// Train when the database has at least [`AUTO_TRAIN_MIN_FRAMES`] frames and
+    /// [`AUTO_TRAIN_MIN_TAKES`] takes (and the `train` feature is built in), else none.
+    Auto(TrainOptions),
+}
+
+/// Smallest database [`NetSource::Auto`] trains on: about 17 minutes at 30 fps, enough
+/// windows for the default network not to overfit (the bundled 22k frames are not).
+pub const AUTO_TRAIN_MIN_FRAMES: usize = 30_000;
+/// Fewest takes [`NetSource::Auto`] trains on: validation holds out every 8th take.
+pub const AUTO_TRAIN_MIN_TAKES: usize = 16;
+
+/// What the build's network is and what it measured.
+#[derive(Clone, Debug)]
+pub struct NetSummary {
+    /// Encoded section bytes.
+    pub section_bytes: usize,
+    /// The network's shape.
+    pub shape: mograph_runtime::transition::NetShape,
+    /// Trained in this build: validation figures (float and int8 on the validation takes).
+    pub validation: Option<crate::transition::EvalReport>,
+    /// Training wall time, seconds (0 when not trained here).
+    pub train_seconds: f64,
 }
 
 impl Default for BuildOptions {
@@ -29,6 +66,7 @@ impl Default for BuildOptions {
             graph: GraphOptions::default(),
             skip_bad: false,
             index: Some(IndexOptions::default()),
+            transition: NetSource::None,
         }
     }
 }
@@ -241,6 +279,91 @@ pub struct BuildReport {
     pub graph_min_scc: f32,
     /// Whether k was given by the user.
     pub transitions_asked: bool,
+    /// The transition network, when the blob has one.
+    pub net: Option<NetSummary>,
+    /// Why a [`NetSource::Auto`] build has no network, when it has none.
+    pub net_skipped: Option<String>,
+}
+
+/// Makes (or reads) the transition network `source` asks for.
+fn transition_net(
+    db: &LoadedDatabase,
+    source: &NetSource,
+) -> anyhow::Result<(Option<(Vec<u8>, NetSummary)>, Option<String>)> {
+    let frames = db.positions.len() / db.joints.max(1);
+    let train = match source {
+        NetSource::None => return Ok((None, None)),
+        NetSource::Section(bytes) => {
+            let net = mograph_runtime::transition::TransitionNet::parse(bytes)
+                .map_err(|e| anyhow::anyhow!("the transition network file is not valid: {e}"))?;
+            anyhow::ensure!(
+                net.joints() == db.joints,
+                "the transition network has {} joints, the database {}",
+                net.joints(),
+                db.joints
+            );
+            let summary = NetSummary {
+                section_bytes: bytes.len(),
+                shape: net.shape(),
+                validation: None,
+                train_seconds: 0.0,
+            };
+            return Ok((Some((bytes.clone(), summary)), None));
+        }
+        NetSource::Auto(o) => {
+            if !cfg!(feature = "train") {
+                return Ok((
+                    None,
+                    Some("this mograph was built without the `train` feature".into()),
+                ));
+            }
+            if frames < AUTO_TRAIN_MIN_FRAMES || db.sequences.len() < AUTO_TRAIN_MIN_TAKES {
+                return Ok((
+                    None,
+                    Some(format!(
+                        "{frames} frames in {} takes is below the automatic threshold ({AUTO_TRAIN_MIN_FRAMES} frames, {AUTO_TRAIN_MIN_TAKES} takes); pass --train-transitions to train anyway",
+                        db.sequences.len()
+                    )),
+                ));
+            }
+            o
+        }
+        NetSource::Train(o) => o,
+    };
+    train_net(db, train).map(|n| (Some(n), None))
+}
+
+#[cfg(not(feature = "train"))]
+fn train_net(_: &LoadedDatabase, _: &TrainOptions) -> anyhow::Result<(Vec<u8>, NetSummary)> {
+    bail!("training the transition network needs mograph built with the `train` feature")
+}
+
+#[cfg(feature = "train")]
+fn train_net(db: &LoadedDatabase, o: &TrainOptions) -> anyhow::Result<(Vec<u8>, NetSummary)> {
+    use crate::transition;
+    let trained = transition::train(&db.positions, &db.sequences, db.joints, o)
+        .context("training the transition network")?;
+    let q = transition::quantize(&trained);
+    let bytes = transition::encode_section(&q);
+    // The validation takes training held out (the same split), float against int8.
+    let val =
+        transition::split_by_sequence(&db.positions, &db.sequences, db.joints, o.val_every.max(2));
+    let validation = transition::evaluate(
+        &trained.net,
+        &q,
+        &val.test_positions,
+        &val.test_sequences,
+        db.joints,
+        o.stride,
+    )
+    .context("evaluating the transition network on its validation takes")?;
+    let summary = NetSummary {
+        section_bytes: bytes.len(),
+        shape: trained.net.shape,
+        validation: Some(validation),
+        train_seconds: trained.report.seconds,
+    };
+    Ok((bytes, summary))
 }
 
 /// Builds the graph and encodes the blob for an already loaded database.
@@ -280,6 +403,21 @@ pub fn build_from(db: LoadedDatabase, opts: &BuildOptions) -> anyhow::Result<Bui
     timings.push(("index", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
+    let (net, net_skipped) = transition_net(&db, &opts.transition)?;
+    timings.push(("transitions", t.elapsed().as_secs_f64()));
+    let report_row = net.as_ref().and_then(|(_, s)| {
+        s.validation.as_ref().map(|v| {
+            [
+                v.windows as f32,
+                v.linear as f32,
+                v.float as f32,
+                v.int8 as f32,
+                s.train_seconds as f32,
+            ]
+        })
+    });
+
+    let t = Instant::now();
     let names: Vec<String> = canonical::JOINTS.iter().map(|s| s.to_string()).collect();
     let kinds: Vec<u8> = g
         .edge_kinds
@@ -309,7 +447,8 @@ pub fn build_from(db: LoadedDatabase, opts: &BuildOptions) -> anyhow::Result<Bui
         motion_norm: g.motion_norm,
         index: index.as_ref(),
         arena: &[],
-        transition_net: None,
+        transition_net: net.as_ref().map(|(b, _)| b.as_slice()),
+        transition_report: report_row,
     }
     .encode()?;
     timings.push(("encode", t.elapsed().as_secs_f64()));
@@ -320,6 +459,8 @@ pub fn build_from(db: LoadedDatabase, opts: &BuildOptions) -> anyhow::Result<Bui
         timings,
         graph_min_scc: opts.graph.min_scc,
         transitions_asked: opts.graph.transitions.is_some(),
+        net: net.map(|(_, s)| s),
+        net_skipped,
     })
 }
 

@@ -25,7 +25,7 @@
 
 use core::ffi::c_char;
 use core::mem::{align_of, offset_of, size_of};
-use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::restore::{RestoreJob, RestoreOptions, Transition};
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
     PredictionOptions, SearchMode, Segment,
@@ -840,6 +840,9 @@ pub struct MographPredictionOptions {
     pub max_overlap: f32,
     /// Finished paths kept for the diversity pass.
     pub finished: u32,
+    /// Futures are picked from the `spread_pool * K` cheapest by farthest-point selection
+    /// on their end poses (0: the K cheapest that do not overlap; <= 65535).
+    pub spread_pool: u32,
 }
 
 impl MographPredictionOptions {
@@ -854,6 +857,7 @@ impl MographPredictionOptions {
             min_segment: o.min_segment as u32,
             max_overlap: o.max_overlap,
             finished: o.finished,
+            spread_pool: o.spread_pool as u32,
         }
     }
     fn to_runtime(self) -> Result<PredictionOptions, MographStatus> {
@@ -868,6 +872,7 @@ impl MographPredictionOptions {
             min_segment: narrow(self.min_segment, bad)?,
             max_overlap: self.max_overlap,
             finished: self.finished,
+            spread_pool: narrow(self.spread_pool, bad)?,
         })
     }
 }
@@ -951,6 +956,9 @@ pub struct MographRestoreOptions {
     pub smooth_sigma: f32,
     /// Smoothing kernel radius in frames (at most 16).
     pub smooth_radius: u32,
+    /// How jumps are bridged: 0 the blob's transition network when it has one (else the
+    /// blend), 1 the network (an error without one), 2 the blend.
+    pub transition: u32,
 }
 
 impl MographRestoreOptions {
@@ -959,6 +967,11 @@ impl MographRestoreOptions {
             blend: o.blend as u32,
             smooth_sigma: o.smooth_sigma,
             smooth_radius: o.smooth_radius as u32,
+            transition: match o.transition {
+                Transition::Auto => 0,
+                Transition::Network => 1,
+                Transition::Blend => 2,
+            },
         }
     }
     fn to_runtime(self) -> Result<RestoreOptions, MographStatus> {
@@ -967,6 +980,12 @@ impl MographRestoreOptions {
             blend: narrow(self.blend, bad)?,
             smooth_sigma: self.smooth_sigma,
             smooth_radius: narrow(self.smooth_radius, bad)?,
+            transition: match self.transition {
+                0 => Transition::Auto,
+                1 => Transition::Network,
+                2 => Transition::Blend,
+                _ => return Err(bad),
+            },
         })
     }
 }

@@ -114,8 +114,11 @@ fn flatten(g: &Golden) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {}",
-                    r.blend, r.smooth_sigma, r.smooth_radius
+                    "restore {} {:e} {} {}",
+                    r.blend,
+                    r.smooth_sigma,
+                    r.smooth_radius,
+                    r.transition.code()
                 );
                 s.push_str("start");
                 floats(&mut s, start);
@@ -139,7 +142,7 @@ fn flatten(g: &Golden) -> String {
                 let _ = writeln!(s, "prediction {name} {observed} {horizon} {k}");
                 let _ = writeln!(
                     s,
-                    "options {} {} {} {} {} {:e} {} {:e} {}",
+                    "options {} {} {} {} {} {:e} {} {:e} {} {}",
                     o.max_jumps,
                     o.beam,
                     o.start_candidates,
@@ -148,12 +151,16 @@ fn flatten(g: &Golden) -> String {
                     o.alpha,
                     o.min_segment,
                     o.max_overlap,
-                    o.finished
+                    o.finished,
+                    o.spread_pool
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {}",
-                    r.blend, r.smooth_sigma, r.smooth_radius
+                    "restore {} {:e} {} {}",
+                    r.blend,
+                    r.smooth_sigma,
+                    r.smooth_radius,
+                    r.transition.code()
                 );
                 s.push_str("history");
                 floats(&mut s, history);

@@ -239,7 +239,12 @@ fn restore(
         .i32()
         .unwrap() as usize;
     let arena = w.alloc(arena_bytes);
-    let opts = w.put_words(&[r.blend as u32, f(r.smooth_sigma), r.smooth_radius as u32]);
+    let opts = w.put_words(&[
+        r.blend as u32,
+        f(r.smooth_sigma),
+        r.smooth_radius as u32,
+        r.transition.code(),
+    ]);
     let n = frames as usize * joints * 3;
     let out = w.alloc(n * 4);
     w.ok(
@@ -419,6 +424,7 @@ fn run_in_wasm(w: &mut Wasm, blob: u32, joints: usize, q: &Query) -> Query {
                 o.min_segment as u32,
                 f(o.max_overlap),
                 o.finished,
+                o.spread_pool as u32,
             ]);
             *arena_bytes = w
                 .call("mograph_prediction_arena_bytes", &[opts as i64])

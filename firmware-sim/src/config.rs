@@ -62,6 +62,7 @@ pub const fn prediction_options() -> PredictionOptions {
         min_segment: 10,
         max_overlap: 0.5,
         finished: 1024,
+        spread_pool: 8,
     }
 }
 

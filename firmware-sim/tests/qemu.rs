@@ -1,4 +1,4 @@
-//! Host harness: builds the firmware-sized blob (`mograph build data --clusters 40`) and the
+//! Host harness: builds the firmware-sized blob (`mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn`) and the
 //! Cortex-M4F firmware (`scripts/firmware`), runs it under
 //! `qemu-system-arm -machine mps2-an386 -cpu cortex-m4`, and checks what it printed against
 //! the native runtime on the same blob, its RAM and flash against the budget, and that a
@@ -50,7 +50,7 @@ fn from_env(p: std::ffi::OsString) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
 }
 
-/// The blob: `mograph build data --clusters 40` (the CLI's own code path).
+/// The blob: `mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn` (the CLI's own code path).
 fn blob_path() -> &'static PathBuf {
     static P: OnceLock<PathBuf> = OnceLock::new();
     P.get_or_init(|| {
@@ -67,10 +67,13 @@ fn blob_path() -> &'static PathBuf {
             "data".into(),
             "--clusters".into(),
             "40".into(),
+            "--transition-net".into(),
+            "data/nets/cmu-120fps.mgtn".into(),
             "--out".into(),
             out.clone().into_os_string(),
         ]);
-        mograph::cli::run(cli).expect("mograph build data --clusters 40");
+        mograph::cli::run(cli)
+            .expect("mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn");
         out
     })
 }

@@ -69,6 +69,7 @@ struct PredictionSpec {
     min_segment: N,
     max_overlap: F,
     finished: N,
+    spread_pool: N,
     default: bool,
 }
 
@@ -93,6 +94,7 @@ impl PredictionSpec {
             min_segment: self.min_segment.u16(&[0, 1, 10, 573, 65535]),
             max_overlap: self.max_overlap.get(),
             finished: self.finished.u32(&[0, 1, 4096, 1 << 20, (1 << 20) + 1]),
+            spread_pool: self.spread_pool.u16(&[0, 1, 8, 65535]),
         }
     }
 }

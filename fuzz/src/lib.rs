@@ -9,7 +9,7 @@
 
 use arbitrary::Arbitrary;
 use mograph_runtime::blob::{align_up, Header, SectionKind, PREFIX_LEN};
-use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::restore::{RestoreJob, RestoreOptions, Transition};
 use mograph_runtime::search::plan::MAX_JUMPS;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
@@ -265,6 +265,7 @@ pub struct RestoreSpec {
     blend: N,
     sigma: F,
     radius: N,
+    transition: N,
     default: bool,
 }
 
@@ -278,6 +279,11 @@ impl RestoreSpec {
             blend: self.blend.u16(&[0, 1, 10, 65535]),
             smooth_sigma: self.sigma.get(),
             smooth_radius: self.radius.u16(&[0, 1, 5, 16, 17]),
+            transition: match self.transition.u16(&[0, 1, 2]) {
+                0 => Transition::Auto,
+                1 => Transition::Network,
+                _ => Transition::Blend,
+            },
         }
     }
 }

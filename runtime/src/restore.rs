@@ -3,10 +3,13 @@
 //! 1. Concatenate the database clips. Each segment is turned about the vertical axis and
 //!    shifted on the floor so that it continues from the pose the previous take would
 //!    have shown next: the root and heading carry over every jump, nothing teleports.
-//! 2. Hide what is left of each jump's pose difference: the offset at the junction decays
-//!    to zero over the next `blend` frames (a one-sided blend in the spirit of
-//!    inertialization). A segment shorter than the blend hands what is left of its
-//!    offset on to the next junction, so offsets never jump.
+//! 2. Bridge each jump. With the blob's transition network ([`Transition::Auto`] or
+//!    [`Transition::Network`]), the `missing` frames centred on the junction are generated
+//!    by the network from the `context` frames on either side (the paper's transition
+//!    clip). Where a segment is too short for that window, or with [`Transition::Blend`],
+//!    the offset at the junction decays to zero over the next `blend` frames (a one-sided
+//!    blend in the spirit of inertialization); a segment shorter than the blend hands what
+//!    is left of its offset on to the next junction, so offsets never jump.
 //! 3. Keep bone lengths: every frame is re-rooted onto bones whose lengths run from the
 //!    start pose's to the end pose's (takes of different performers may be mixed).
 //! 4. Retime the natural length to the requested one (linear interpolation in time).
@@ -18,8 +21,21 @@ use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::align;
-use crate::search::plan::PathPlan;
+use crate::search::plan::{PathPlan, MAX_SEGMENTS};
 use crate::search::pose_search::check_pose;
+use crate::transition::TransitionNet;
+
+/// How a jump's transition clip is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Transition {
+    /// The blob's transition network when it has one, else the blend.
+    #[default]
+    Auto,
+    /// The transition network; an error when the blob has none.
+    Network,
+    /// The one-sided offset blend (the baseline, and the fallback for short segments).
+    Blend,
+}
 
 /// Restore parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,6 +46,8 @@ pub struct RestoreOptions {
     pub smooth_sigma: f32,
     /// Smoothing kernel radius in frames (at most 16).
     pub smooth_radius: u16,
+    /// How jumps are bridged.
+    pub transition: Transition,
 }
 
 impl Default for RestoreOptions {
@@ -38,6 +56,7 @@ impl Default for RestoreOptions {
             blend: 10,
             smooth_sigma: 2.0,
             smooth_radius: 5,
+            transition: Transition::Auto,
         }
     }
 }
@@ -137,14 +156,32 @@ impl RestoreJob<'_, '_, '_> {
                 what: "smoothing sigma >= 0, radius <= 16",
             });
         }
+        if self.options.transition == Transition::Network && self.blob.transition_net().is_none() {
+            return Err(Error::BadOption {
+                what: "transition network asked for, but the blob has none",
+            });
+        }
         Ok(())
     }
 
-    /// Arena bytes a restore of `natural` frames into `frames` frames needs.
+    /// The network that bridges jumps under these options, if any.
+    fn net(&self) -> Option<&TransitionNet<'_>> {
+        match self.options.transition {
+            Transition::Blend => None,
+            Transition::Auto | Transition::Network => self.blob.transition_net(),
+        }
+    }
+
+    /// Arena bytes a restore of `natural` frames into `frames` frames needs (with any
+    /// [`Transition`]: the network's scratch is counted whenever the blob has a network).
     pub fn arena_bytes(blob: &Blob, natural: usize, frames: usize) -> usize {
         let mut p = ArenaPlan::default();
         p.take::<[f32; 3]>(natural.saturating_mul(blob.joints()));
         p.take::<[f32; 3]>(frames.saturating_mul(blob.joints()));
+        if let Some(net) = blob.transition_net() {
+            p.take::<[f32; 3]>(net.window_frames().saturating_mul(blob.joints()));
+            p.take::<u8>(net.arena_bytes());
+        }
         p.bytes()
     }
 
@@ -160,6 +197,31 @@ impl RestoreJob<'_, '_, '_> {
         let clip = arena.take::<[f32; 3]>(natural.saturating_mul(j))?;
         let tmp = arena.take::<[f32; 3]>(frames.saturating_mul(j))?;
         let blend = (self.options.blend as usize).max(1);
+        let net = self.net();
+        // Which junctions the network bridges: its window must fit, and its gap must not
+        // reach into the previous network gap (earlier gaps are filled first, so a context
+        // window may read a previous transition clip).
+        let mut by_net = [false; MAX_SEGMENTS];
+        if let Some(net) = net {
+            let (c, m) = (net.context(), net.missing());
+            let (half, rest) = (m / 2, m.saturating_sub(m / 2));
+            let mut k = 0usize;
+            let mut gap_end = 0usize;
+            for (i, seg) in self.plan.segments().iter().enumerate() {
+                let len = seg.len() as usize;
+                if i > 0
+                    && k >= half.saturating_add(c)
+                    && k.saturating_sub(half) >= gap_end
+                    && len >= rest.saturating_add(c)
+                {
+                    if let Some(b) = by_net.get_mut(i) {
+                        *b = true;
+                    }
+                    gap_end = k.saturating_add(rest);
+                }
+                k = k.saturating_add(len);
+            }
+        }
 
         // 1 + 2: concatenate with floor transforms, fade each jump's residual.
         let mut pose = [[0.0f32; 3]; MAX_JOINTS];
@@ -173,6 +235,9 @@ impl RestoreJob<'_, '_, '_> {
             let mut offset = [[0.0f32; 3]; MAX_JOINTS];
             if i == 0 {
                 transform = align(first, self.start);
+            } else if by_net.get(i).copied().unwrap_or(false) {
+                // The network bridges this jump: only the floor transform carries over.
+                transform = align(first, next.get(..j).unwrap_or(&[]));
             } else {
                 // `next` holds where the previous take was heading (already transformed).
                 let target = next.get(..j).unwrap_or(&[]);
@@ -227,6 +292,31 @@ impl RestoreJob<'_, '_, '_> {
                     let a = transform.apply(*p);
                     *n = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
                 }
+            }
+        }
+
+        // 2b: the network's transition clips, junction by junction, in place.
+        if let Some(net) = net {
+            let win = arena.take::<[f32; 3]>(net.window_frames().saturating_mul(j))?;
+            let scratch = arena.take::<u8>(net.arena_bytes())?;
+            let (c, m) = (net.context(), net.missing());
+            let mut k = 0usize;
+            for (i, seg) in self.plan.segments().iter().enumerate() {
+                if by_net.get(i).copied().unwrap_or(false) {
+                    // Window [g0 - c, g0 + m + c): the gap starts m/2 frames before the jump.
+                    let from = k.saturating_sub(m / 2).saturating_sub(c).saturating_mul(j);
+                    let src = clip
+                        .get(from..from.saturating_add(win.len()))
+                        .ok_or(Error::BadOption { what: "frame" })?;
+                    win.copy_from_slice(src);
+                    net.fill(win, j, &mut Arena::new(&mut *scratch))?;
+                    let gap = c.saturating_mul(j)..c.saturating_add(m).saturating_mul(j);
+                    let dst = from.saturating_add(gap.start)..from.saturating_add(gap.end);
+                    if let (Some(d), Some(s)) = (clip.get_mut(dst), win.get(gap)) {
+                        d.copy_from_slice(s);
+                    }
+                }
+                k = k.saturating_add(seg.len() as usize);
             }
         }
 

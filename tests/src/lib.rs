@@ -20,7 +20,28 @@ pub fn graph_without_held_out() -> Vec<u8> {
     BLOB.get_or_init(build_without_held_out).clone()
 }
 
+/// The bundled transition network (trained on the bundled CMU exp-map takes; see
+/// `data/nets/README.md`).
+pub fn bundled_net() -> Vec<u8> {
+    let p = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../data/nets/cmu-30fps.mgtn"
+    ));
+    std::fs::read(&p).expect("data/nets/cmu-30fps.mgtn")
+}
+
+/// [`graph_without_held_out`] with the bundled transition network embedded.
+pub fn graph_without_held_out_with_net() -> Vec<u8> {
+    static BLOB: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BLOB.get_or_init(|| build(pipeline::NetSource::Section(bundled_net())))
+        .clone()
+}
+
 fn build_without_held_out() -> Vec<u8> {
+    build(pipeline::NetSource::None)
+}
+
+fn build(transition: pipeline::NetSource) -> Vec<u8> {
     let inputs: Vec<PathBuf> = std::fs::read_dir(bundled())
         .expect("bundled data")
         .map(|e| e.expect("entry").path())
@@ -28,6 +49,7 @@ fn build_without_held_out() -> Vec<u8> {
         .collect();
     let opts = BuildOptions {
         fps: Some(30.0),
+        transition,
         ..Default::default()
     };
     pipeline::build(&inputs, &opts).expect("build").blob

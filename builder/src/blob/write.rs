@@ -194,6 +194,9 @@ pub struct BlobContents<'a> {
     pub arena: &'a [ArenaHint],
     /// The encoded int8 transition network section, when trained.
     pub transition_net: Option<&'a [u8]>,
+    /// Validation figures of the network (windows, linear, float, int8 error in metres,
+    /// training seconds), when the builder measured them.
+    pub transition_report: Option<[f32; 5]>,
 }
 
 impl BlobContents<'_> {
@@ -247,6 +250,9 @@ impl BlobContents<'_> {
         w.section(K::PENALTY_CURVE, f32s(self.penalty_curve));
         if let Some(net) = self.transition_net {
             w.section(K::TRANSITION_NET, net.to_vec());
+        }
+        if let Some(r) = self.transition_report {
+            w.section(K::TRANSITION_REPORT, f32s(&r));
         }
         let (clusters, code_bits) = match self.index {
             Some(ix) => {
@@ -341,6 +347,7 @@ pub fn tiny_example() -> Vec<u8> {
         index: None,
         arena: &[],
         transition_net: None,
+        transition_report: None,
     }
     .encode()
     .unwrap()

@@ -2,9 +2,13 @@
 
 use crate::graph::GraphOptions;
 use crate::index::IndexOptions;
-use crate::pipeline::{self, BuildOptions};
+use crate::pipeline::{self, BuildOptions, NetSource};
+use crate::transition::TrainOptions;
+use anyhow::Context;
 use clap::Args;
+use mograph_runtime::blob::SectionKind;
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// Arguments of `mograph build`.
 #[derive(Args, Debug)]
@@ -39,12 +43,41 @@ pub struct BuildArgs {
     /// Leave out the pose-search index (queries then use exact search).
     #[arg(long)]
     pub no_index: bool,
+    /// Train the transition network on these takes. Without this flag (and without
+    /// `--transition-net` or `--no-transition-net`) it is trained when the database has at
+    /// least 30,000 frames in 16 takes.
+    #[arg(long, conflicts_with_all = ["transition_net", "no_transition_net"])]
+    pub train_transitions: bool,
+    /// Embed this encoded transition network (a `.mgtn` section, see `--save-transition-net`).
+    #[arg(long, value_name = "FILE.mgtn", conflicts_with = "no_transition_net")]
+    pub transition_net: Option<PathBuf>,
+    /// Build without a transition network (restore then blends every jump).
+    #[arg(long)]
+    pub no_transition_net: bool,
+    /// Training time budget in minutes (the best weights so far are kept).
+    #[arg(long, default_value_t = 9.0)]
+    pub train_minutes: f64,
+    /// Also write the blob's transition network section to this file.
+    #[arg(long, value_name = "FILE.mgtn")]
+    pub save_transition_net: Option<PathBuf>,
 }
 
 impl BuildArgs {
-    /// The pipeline options these arguments ask for.
+    /// The pipeline options these arguments ask for (`--transition-net` is read by [`run`]).
     pub fn options(&self) -> BuildOptions {
+        let train = TrainOptions {
+            time_budget: Some(Duration::from_secs_f64(self.train_minutes.max(0.0) * 60.0)),
+            ..TrainOptions::default()
+        };
+        let transition = if self.no_transition_net {
+            NetSource::None
+        } else if self.train_transitions {
+            NetSource::Train(train)
+        } else {
+            NetSource::Auto(train)
+        };
         BuildOptions {
+            transition,
             fps: self.fps,
             graph: GraphOptions {
                 stride: self.stride,
@@ -80,11 +113,40 @@ pub fn run(args: BuildArgs) -> anyhow::Result<()> {
             "--fps must be in (0, 1000]"
         );
     }
-    let report = pipeline::build(&args.inputs, &args.options())?;
+    anyhow::ensure!(
+        args.train_minutes.is_finite() && args.train_minutes > 0.0,
+        "--train-minutes must be positive"
+    );
+    let mut options = args.options();
+    if let Some(p) = &args.transition_net {
+        let bytes = std::fs::read(p)
+            .with_context(|| format!("reading the transition network {}", p.display()))?;
+        options.transition = NetSource::Section(bytes);
+    }
+    let report = pipeline::build(&args.inputs, &options)?;
+    if let Some(p) = &args.save_transition_net {
+        let blob = mograph_runtime::Blob::open(&report.blob).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let net = section_bytes(&report.blob, &blob, SectionKind::TRANSITION_NET)
+            .context("--save-transition-net: the blob has no transition network")?;
+        crate::atomic::write(p, net)?;
+    }
     crate::atomic::write(&args.out, &report.blob)?;
     print_report(&report);
+    if let Some(p) = &args.save_transition_net {
+        println!("wrote {}", p.display());
+    }
     println!("wrote {} ({} bytes)", args.out.display(), report.blob.len());
     Ok(())
+}
+
+/// The bytes of one section of an opened blob.
+fn section_bytes<'a>(
+    bytes: &'a [u8],
+    blob: &mograph_runtime::Blob,
+    kind: SectionKind,
+) -> Option<&'a [u8]> {
+    let s = blob.header().sections.iter().find(|s| s.kind == kind)?;
+    bytes.get(s.offset as usize..(s.offset as usize).checked_add(s.len as usize)?)
 }
 
 /// Prints what was read and what was built.
@@ -132,6 +194,29 @@ pub fn print_report(r: &pipeline::BuildReport) {
         .iter()
         .map(|(k, s)| format!("{k} {s:.2}s"))
         .collect();
+    match (&r.net, &r.net_skipped) {
+        (Some(n), _) => {
+            let s = n.shape;
+            print!(
+                "transition network: {} bytes; {} joints, context {}, gap {}, {} DCT coefficients, hidden {}, {} blocks",
+                n.section_bytes, s.joints, s.context, s.missing, s.dct_keep, s.hidden, s.blocks
+            );
+            match &n.validation {
+                Some(v) => println!(
+                    "; trained in {:.0} s; validation ({} windows of {} held-out takes): linear {:.2} mm, float {:.2} mm, int8 {:.2} mm",
+                    n.train_seconds,
+                    v.windows,
+                    v.sequences,
+                    1e3 * v.linear,
+                    1e3 * v.float,
+                    1e3 * v.int8
+                ),
+                None => println!(" (from a file)"),
+            }
+        }
+        (None, Some(why)) => println!("transition network: none ({why}); jumps are blended"),
+        (None, None) => println!("transition network: none; jumps are blended"),
+    }
     println!(
         "blob: {} bytes ({:.1} bytes per frame); time: {}",
         r.blob.len(),

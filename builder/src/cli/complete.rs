@@ -1,10 +1,10 @@
 //! `mograph complete --graph G --from FILE@FRAME --to FILE@FRAME --seconds S -k K --out OUT`
 
 use crate::cli::inspect::read_blob;
+use crate::cli::TransitionArg;
 use crate::output::{self, QueryJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
-use mograph_runtime::restore::RestoreOptions;
 use mograph_runtime::search::{CompletionOptions, SearchMode};
 use mograph_runtime::Blob;
 use std::path::PathBuf;
@@ -36,6 +36,9 @@ pub struct CompleteArgs {
     /// Exact pose search for the start and end candidates.
     #[arg(long)]
     pub exact: bool,
+    /// How jumps are bridged.
+    #[arg(long, value_enum, default_value_t = TransitionArg::Auto)]
+    pub transition: TransitionArg,
     /// Output file (.json or .csv).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -75,7 +78,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         frames,
         a.k,
         options,
-        RestoreOptions::default(),
+        a.transition.restore_options(),
     )?;
     if motions.is_empty() {
         anyhow::bail!(

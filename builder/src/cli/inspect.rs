@@ -54,6 +54,60 @@ pub struct Summary {
     /// after each greedy pick, normalized by its final value, sampled at up to 20 points
     /// as `[k, F(A_k) / F(A_max)]`.
     pub penalty_curve: Vec<(usize, f32)>,
+    /// The transition network, when the blob has one.
+    pub transition_net: Option<NetInfo>,
+}
+
+/// What `inspect` tells of the transition network.
+#[derive(Serialize, Debug)]
+pub struct NetInfo {
+    /// Section bytes (int8 weights, f32 scales and biases).
+    pub bytes: usize,
+    /// Joints.
+    pub joints: usize,
+    /// Known frames on each side of the gap.
+    pub context: usize,
+    /// Frames in the gap.
+    pub missing: usize,
+    /// DCT coefficients kept.
+    pub dct_keep: usize,
+    /// Hidden width.
+    pub hidden: usize,
+    /// Residual blocks.
+    pub blocks: usize,
+    /// Arena bytes one transition clip needs (besides its window).
+    pub arena_bytes: usize,
+    /// Validation windows the builder measured on (absent when the network came from a file).
+    pub validation_windows: Option<usize>,
+    /// Linear interpolation's error on them, mm (mean per joint over the gap frames).
+    pub validation_linear_mm: Option<f32>,
+    /// The float network's error, mm.
+    pub validation_float_mm: Option<f32>,
+    /// The int8 network's error, mm (what the runtime runs).
+    pub validation_int8_mm: Option<f32>,
+    /// Training wall time, seconds.
+    pub train_seconds: Option<f32>,
+}
+
+fn net_info(blob: &Blob) -> Option<NetInfo> {
+    let net = blob.transition_net()?;
+    let s = net.shape();
+    let r = blob.transition_report();
+    Some(NetInfo {
+        bytes: s.section_bytes(),
+        joints: s.joints,
+        context: s.context,
+        missing: s.missing,
+        dct_keep: s.dct_keep,
+        hidden: s.hidden,
+        blocks: s.blocks,
+        arena_bytes: net.arena_bytes(),
+        validation_windows: r.map(|r| r.windows as usize),
+        validation_linear_mm: r.map(|r| 1e3 * r.linear),
+        validation_float_mm: r.map(|r| 1e3 * r.float),
+        validation_int8_mm: r.map(|r| 1e3 * r.int8),
+        train_seconds: r.map(|r| r.train_seconds),
+    })
 }
 
 /// Up to 20 evenly spaced points of the normalized penalty-reduction curve.
@@ -100,6 +154,7 @@ pub fn summary(blob: &Blob) -> Summary {
             .map(|(k, v)| (k.to_string(), v))
             .collect(),
         penalty_curve: curve_points(blob),
+        transition_net: net_info(blob),
     }
 }
 
@@ -153,6 +208,28 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
             "  penalty reduction F(A_k)/F(A_max) by k: {}",
             pts.join(" ")
         );
+    }
+    match &s.transition_net {
+        Some(n) => {
+            println!(
+                "  transition network: {} bytes, {} joints, context {}, gap {}, {} DCT coefficients, hidden {}, {} blocks; {} arena bytes per clip",
+                n.bytes, n.joints, n.context, n.missing, n.dct_keep, n.hidden, n.blocks, n.arena_bytes
+            );
+            if let (Some(w), Some(l), Some(f), Some(q)) = (
+                n.validation_windows,
+                n.validation_linear_mm,
+                n.validation_float_mm,
+                n.validation_int8_mm,
+            ) {
+                println!(
+                    "    validation ({w} windows): linear {l:.2} mm, float {f:.2} mm, int8 {q:.2} mm ({:+.1}% vs float, {:+.1}% vs linear); trained {:.0} s",
+                    100.0 * (q / f - 1.0),
+                    100.0 * (q / l - 1.0),
+                    n.train_seconds.unwrap_or(0.0)
+                );
+            }
+        }
+        None => println!("  transition network: none (jumps are blended)"),
     }
     for (k, v) in &s.bytes_by_section {
         println!("    {k:<16} {v:>10}");

@@ -9,7 +9,34 @@ pub mod predict;
 pub mod render;
 pub mod search;
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
+use mograph_runtime::restore::{RestoreOptions, Transition};
+
+/// `--transition`: how a result's jumps are bridged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum TransitionArg {
+    /// The blob's transition network when it has one, else the blend.
+    #[default]
+    Auto,
+    /// The transition network (an error when the blob has none).
+    Network,
+    /// The offset blend (the baseline).
+    Blend,
+}
+
+impl TransitionArg {
+    /// Restore options with this transition.
+    pub fn restore_options(self) -> RestoreOptions {
+        RestoreOptions {
+            transition: match self {
+                TransitionArg::Auto => Transition::Auto,
+                TransitionArg::Network => Transition::Network,
+                TransitionArg::Blend => Transition::Blend,
+            },
+            ..RestoreOptions::default()
+        }
+    }
+}
 
 /// mograph: synthesize human motion by searching a motion graph built from real mocap.
 #[derive(Parser, Debug)]

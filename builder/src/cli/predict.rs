@@ -2,10 +2,10 @@
 
 use crate::cli::complete::frames_for;
 use crate::cli::inspect::read_blob;
+use crate::cli::TransitionArg;
 use crate::output::{self, QueryJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
-use mograph_runtime::restore::RestoreOptions;
 use mograph_runtime::search::{PredictionOptions, SearchMode};
 use mograph_runtime::Blob;
 use std::path::PathBuf;
@@ -34,6 +34,9 @@ pub struct PredictArgs {
     /// Exact pose search for the start candidates.
     #[arg(long)]
     pub exact: bool,
+    /// How jumps are bridged.
+    #[arg(long, value_enum, default_value_t = TransitionArg::Auto)]
+    pub transition: TransitionArg,
     /// Output file (.json or .csv).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -65,7 +68,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         horizon,
         a.k,
         options,
-        RestoreOptions::default(),
+        a.transition.restore_options(),
     )?;
     anyhow::ensure!(
         !motions.is_empty(),

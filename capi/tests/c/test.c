@@ -188,6 +188,7 @@ static void run_completion(const MographBlob *blob, size_t pose_len) {
   r.blend = (uint32_t)read_u();
   r.smooth_sigma = read_f();
   r.smooth_radius = (uint32_t)read_u();
+  r.transition = (uint32_t)read_u();
   expect_word("start");
   float *start = read_floats(pose_len);
   expect_word("end");
@@ -243,11 +244,13 @@ static void run_prediction(const MographBlob *blob, size_t pose_len) {
   o.min_segment = (uint32_t)read_u();
   o.max_overlap = read_f();
   o.finished = (uint32_t)read_u();
+  o.spread_pool = (uint32_t)read_u();
   expect_word("restore");
   MographRestoreOptions r;
   r.blend = (uint32_t)read_u();
   r.smooth_sigma = read_f();
   r.smooth_radius = (uint32_t)read_u();
+  r.transition = (uint32_t)read_u();
   expect_word("history");
   size_t history_len = observed * pose_len;
   float *history = read_floats(history_len);

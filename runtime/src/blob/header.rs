@@ -55,6 +55,9 @@ impl SectionKind {
     pub const SOURCE_SKELETON: Self = Self(21);
     /// Per node: its sequence (`u32`), for O(1) lookups in the search's inner loops.
     pub const NODE_SEQ: Self = Self(22);
+    /// What the builder measured of the transition network on its validation takes
+    /// (`f32`, see [`TransitionReport`](super::TransitionReport)); for `inspect` only.
+    pub const TRANSITION_REPORT: Self = Self(23);
 
     /// A short name for messages.
     pub fn name(self) -> &'static str {
@@ -81,6 +84,7 @@ impl SectionKind {
             20 => "rotations",
             21 => "source_skeleton",
             22 => "node_seq",
+            23 => "transition_report",
             _ => "unknown",
         }
     }

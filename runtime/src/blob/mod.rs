@@ -20,7 +20,9 @@ mod view;
 
 pub use header::{ArenaHint, Header, Section, SectionKind, MAX_SECTIONS};
 pub use le::{LeScalar, LeSlice};
-pub use view::{nodes_for, Blob, EdgeRef, IndexView, SequenceRef, StrTab, MAX_JOINTS};
+pub use view::{
+    nodes_for, Blob, EdgeRef, IndexView, SequenceRef, StrTab, TransitionReport, MAX_JOINTS,
+};
 
 /// First eight bytes of every blob.
 pub const MAGIC: [u8; 8] = *b"MOGRAPH\0";
@@ -39,7 +41,8 @@ pub const MAX_HEADER_LEN: usize = 4096;
 pub const SCHEMA: &str = "mgb1;joint_parents:u16;joint_names:strtab;sequence_names:strtab;\
 sequences:u32x4(first_frame,frames,first_node,nodes);root:f32x3;poses:i16x3(root-relative);\
 node_frames:u32;node_seq:u32;edge_offsets:u32;edge_targets:u32;edge_costs:f32;edge_kinds:u8;penalty_curve:f32;\
-cluster_centres:u32;cluster_offsets:u32;cluster_members:u32;cluster_codes:u64;itq_mean:f32;itq_proj:f32";
+cluster_centres:u32;cluster_offsets:u32;cluster_members:u32;cluster_codes:u64;itq_mean:f32;itq_proj:f32;\
+transition_net:mgtn1;transition_report:f32x5(windows,linear,float,int8,train_seconds)";
 
 /// FNV-1a of [`SCHEMA`], computed at compile time.
 pub const SCHEMA_HASH: u32 = fnv1a(SCHEMA.as_bytes());

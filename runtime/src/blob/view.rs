@@ -9,6 +9,7 @@ use super::{
 };
 use crate::error::BlobError;
 use crate::pose::MAX_COORD;
+use crate::transition::TransitionNet;
 
 /// Most joints a skeleton may have (bounds per-pose scratch buffers on the stack).
 pub const MAX_JOINTS: usize = 64;
@@ -103,6 +104,22 @@ pub struct EdgeRef {
     pub cost: f32,
 }
 
+/// What the builder measured of the transition network on its validation takes
+/// (errors: mean per-joint position error over the gap frames, metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TransitionReport {
+    /// Validation windows.
+    pub windows: f32,
+    /// Linear interpolation's error.
+    pub linear: f32,
+    /// The float network's error.
+    pub float: f32,
+    /// The int8 network's error (what the runtime runs).
+    pub int8: f32,
+    /// Training wall time, seconds.
+    pub train_seconds: f32,
+}
+
 /// Views of the pose-search index sections.
 #[derive(Clone, Copy)]
 pub struct IndexView<'a> {
@@ -137,6 +154,7 @@ pub struct Blob<'a> {
     edge_kinds: LeSlice<'a, u8>,
     penalty_curve: LeSlice<'a, f32>,
     index: Option<IndexView<'a>>,
+    transition_net: Option<TransitionNet<'a>>,
     bytes: &'a [u8],
 }
 
@@ -266,6 +284,7 @@ impl<'a> Blob<'a> {
                 .map(LeSlice::new)
                 .unwrap_or_else(LeSlice::empty),
             index: None,
+            transition_net: None,
             header: header.clone(),
             bytes,
         };
@@ -275,6 +294,7 @@ impl<'a> Blob<'a> {
         blob.check_edges()?;
         blob.check_root()?;
         blob.index = blob.open_index()?;
+        blob.transition_net = blob.open_transition_net()?;
         Ok(blob)
     }
 
@@ -449,6 +469,21 @@ impl<'a> Blob<'a> {
         Ok(())
     }
 
+    fn open_transition_net(&self) -> Result<Option<TransitionNet<'a>>, BlobError> {
+        let Some(bytes) = section(self.bytes, &self.header, K::TRANSITION_NET) else {
+            return Ok(None);
+        };
+        let net = TransitionNet::parse(bytes)?;
+        if net.joints() != self.header.joints as usize {
+            return Err(invalid(
+                K::TRANSITION_NET,
+                0,
+                "transition network joint count differs from the blob's",
+            ));
+        }
+        Ok(Some(net))
+    }
+
     fn open_index(&self) -> Result<Option<IndexView<'a>>, BlobError> {
         let h = &self.header;
         if h.clusters == 0 {
@@ -521,6 +556,23 @@ impl<'a> Blob<'a> {
             }
         }
         Ok(Some(view))
+    }
+
+    /// The int8 transition network, when the blob carries one.
+    pub fn transition_net(&self) -> Option<&TransitionNet<'a>> {
+        self.transition_net.as_ref()
+    }
+
+    /// The builder's validation figures for the transition network, when recorded.
+    pub fn transition_report(&self) -> Option<TransitionReport> {
+        let s = LeSlice::<f32>::new(section(self.bytes, &self.header, K::TRANSITION_REPORT)?);
+        Some(TransitionReport {
+            windows: s.get(0)?,
+            linear: s.get(1)?,
+            float: s.get(2)?,
+            int8: s.get(3)?,
+            train_seconds: s.get(4)?,
+        })
     }
 
     /// The decoded header.

@@ -16,8 +16,9 @@ use super::bound::{Target, NO_FRAMES, UNREACHABLE};
 use super::heap::{finite_cost, push_bounded, sort_ascending, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
 use crate::arena::{Arena, ArenaPlan};
-use crate::blob::{edge_kind, Blob};
+use crate::blob::{edge_kind, Blob, MAX_JOINTS};
 use crate::error::Error;
+use crate::pose::pose_distance;
 
 /// A partial path entering a take.
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -107,6 +108,11 @@ pub struct BeamParams {
     pub finished: u32,
     /// Paths sharing more than this fraction of frames with a better one are dropped.
     pub max_overlap: f32,
+    /// 0: results are the cheapest paths (completion). `m > 0`: they are picked from the
+    /// `m * K` cheapest by farthest-point selection on their end poses, starting with the
+    /// cheapest (prediction: K futures that end in different poses, not K variations of
+    /// the best one).
+    pub spread_pool: u16,
 }
 
 impl BeamParams {
@@ -118,6 +124,9 @@ impl BeamParams {
                 .saturating_mul(self.beam as usize),
         );
         plan.take::<Done>(self.finished as usize);
+        if self.spread_pool > 0 {
+            plan.take::<f32>(self.finished as usize);
+        }
     }
 
     /// Checks the parameters.
@@ -339,7 +348,22 @@ pub fn search(
     // Cheapest first, skipping paths that mostly repeat a better one.
     sort_ascending(done, n_done);
     let mut written = 0usize;
-    for d in done.iter().take(n_done) {
+    let mut first_rest = 0usize;
+    if p.spread_pool > 0 {
+        let pool = n_done.min(out.len().saturating_mul(p.spread_pool as usize));
+        written = spread_ends(
+            blob,
+            entries,
+            q,
+            &level_len,
+            done.get(..pool).unwrap_or(&[]),
+            p,
+            out,
+            arena,
+        )?;
+        first_rest = pool;
+    }
+    for d in done.iter().take(n_done).skip(first_rest) {
         if written >= out.len() {
             break;
         }
@@ -356,6 +380,75 @@ pub fn search(
         if let Some(slot) = out.get_mut(written) {
             *slot = plan;
             written = written.saturating_add(1);
+        }
+    }
+    Ok(written)
+}
+
+/// Farthest-point selection on end poses over `pool` (cheapest first): the cheapest path,
+/// then each time the path whose end pose is farthest (floor-aligned pose distance) from
+/// every end pose picked so far, skipping paths that mostly repeat a picked one. Work:
+/// `K * |pool|` pose distances.
+#[allow(clippy::too_many_arguments)]
+fn spread_ends(
+    blob: &Blob,
+    entries: &[Entry],
+    q: usize,
+    level_len: &[usize],
+    pool: &[Done],
+    p: &BeamParams,
+    out: &mut [PathPlan],
+    arena: &mut Arena,
+) -> Result<usize, Error> {
+    let far = arena.take::<f32>(pool.len())?;
+    far.fill(f32::INFINITY);
+    let j = blob.joints();
+    let mut picked = [[0.0f32; 3]; MAX_JOINTS];
+    let mut other = [[0.0f32; 3]; MAX_JOINTS];
+    let mut written = 0usize;
+    while written < out.len() {
+        // The candidate farthest from the picks (the first, cheapest, on ties); -1 = used.
+        let mut best: Option<usize> = None;
+        let mut best_far = -1.0f32;
+        for (i, f) in far.iter().enumerate() {
+            if *f >= 0.0 && *f > best_far {
+                best = Some(i);
+                best_far = *f;
+            }
+        }
+        let Some(b) = best else { break };
+        if let Some(f) = far.get_mut(b) {
+            *f = -1.0;
+        }
+        let Some(d) = pool.get(b) else { break };
+        let Some(plan) = rebuild(entries, q, level_len, d) else {
+            continue;
+        };
+        if out
+            .iter()
+            .take(written)
+            .any(|o| plan.overlap(o) > p.max_overlap)
+        {
+            continue;
+        }
+        if let Some(slot) = out.get_mut(written) {
+            *slot = plan;
+            written = written.saturating_add(1);
+        }
+        if blob.pose(d.end_frame as usize, &mut picked).is_none() {
+            continue;
+        }
+        for (f, c) in far.iter_mut().zip(pool) {
+            if *f < 0.0 || blob.pose(c.end_frame as usize, &mut other).is_none() {
+                continue;
+            }
+            let dist = pose_distance(
+                picked.get(..j).unwrap_or(&[]),
+                other.get(..j).unwrap_or(&[]),
+            );
+            if dist < *f {
+                *f = dist;
+            }
         }
     }
     Ok(written)

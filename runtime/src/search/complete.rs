@@ -66,6 +66,7 @@ impl CompletionOptions {
             min_segment: self.min_segment as u32,
             finished: self.finished,
             max_overlap: self.max_overlap,
+            spread_pool: 0,
         }
     }
 

@@ -2,6 +2,8 @@
 
 /// Most jumps one path may take.
 pub const MAX_JUMPS: usize = 15;
+/// Most segments one path has (jumps + 1).
+pub const MAX_SEGMENTS: usize = MAX_JUMPS + 1;
 
 /// A run of consecutive database frames `[first, last]` of one take.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
@@ -29,7 +31,7 @@ impl Segment {
 #[repr(C)]
 pub struct PathPlan {
     /// The segments; `segments[..count]` are used.
-    pub segments: [Segment; MAX_JUMPS + 1],
+    pub segments: [Segment; MAX_SEGMENTS],
     /// Segments used (jumps + 1).
     pub count: u32,
     /// Total cost: match costs at both ends, transition costs, duration mismatch.

@@ -42,6 +42,9 @@ pub struct PredictionOptions {
     pub max_overlap: f32,
     /// Finished paths kept for the diversity pass.
     pub finished: u32,
+    /// Futures are picked from the `spread_pool * K` cheapest by farthest-point selection
+    /// on their end poses (0: simply the K cheapest that do not overlap).
+    pub spread_pool: u16,
 }
 
 impl Default for PredictionOptions {
@@ -59,6 +62,7 @@ impl Default for PredictionOptions {
             min_segment: 10,
             max_overlap: 0.5,
             finished: 4096,
+            spread_pool: 8,
         }
     }
 }
@@ -71,6 +75,7 @@ impl PredictionOptions {
             min_segment: self.min_segment as u32,
             finished: self.finished,
             max_overlap: self.max_overlap,
+            spread_pool: self.spread_pool,
         }
     }
 }

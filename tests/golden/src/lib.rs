@@ -5,14 +5,14 @@
 //! sandbox (`capi/tests/wasm.rs`), the browser page (`web/test`) and the firmware.
 //!
 //! The queries run on `tests/golden/cmu30.mgb`, built deterministically from the bundled
-//! data with `mograph build data/cmu --fps 30 --out tests/golden/cmu30.mgb`.
+//! data with `mograph build data/cmu --fps 30 --transition-net data/nets/cmu-30fps.mgtn --out tests/golden/cmu30.mgb`.
 //!
 //! Answers are what the native runtime returns. Integers (matched frames, path segments,
 //! counts, arena sizes) must agree bit for bit; floats within [`Tolerance`]. Re-bless after
 //! an intended change of the runtime or the blob with
 //! `MOGRAPH_BLESS=1 cargo test -p mograph-golden` (see `tests/golden/README.md`).
 
-use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::restore::{RestoreJob, RestoreOptions, Transition};
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
     PredictionOptions, SearchMode,
@@ -153,6 +153,7 @@ pub struct PredictionOpts {
     pub min_segment: u16,
     pub max_overlap: f32,
     pub finished: u32,
+    pub spread_pool: u16,
 }
 
 impl From<PredictionOpts> for PredictionOptions {
@@ -167,6 +168,7 @@ impl From<PredictionOpts> for PredictionOptions {
             min_segment: o.min_segment,
             max_overlap: o.max_overlap,
             finished: o.finished,
+            spread_pool: o.spread_pool,
         }
     }
 }
@@ -178,6 +180,41 @@ pub struct RestoreOpts {
     pub blend: u16,
     pub smooth_sigma: f32,
     pub smooth_radius: u16,
+    /// `auto` (absent), `network` or `blend`.
+    #[serde(default)]
+    pub transition: TransitionOpt,
+}
+
+/// [`Transition`], by name.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+#[allow(missing_docs)]
+pub enum TransitionOpt {
+    #[default]
+    Auto,
+    Network,
+    Blend,
+}
+
+impl TransitionOpt {
+    /// The C ABI's number for it (`MographRestoreOptions::transition`).
+    pub fn code(self) -> u32 {
+        match self {
+            TransitionOpt::Auto => 0,
+            TransitionOpt::Network => 1,
+            TransitionOpt::Blend => 2,
+        }
+    }
+}
+
+impl From<TransitionOpt> for Transition {
+    fn from(t: TransitionOpt) -> Self {
+        match t {
+            TransitionOpt::Auto => Transition::Auto,
+            TransitionOpt::Network => Transition::Network,
+            TransitionOpt::Blend => Transition::Blend,
+        }
+    }
 }
 
 impl From<RestoreOpts> for RestoreOptions {
@@ -186,6 +223,7 @@ impl From<RestoreOpts> for RestoreOptions {
             blend: o.blend,
             smooth_sigma: o.smooth_sigma,
             smooth_radius: o.smooth_radius,
+            transition: o.transition.into(),
         }
     }
 }
@@ -414,6 +452,7 @@ pub const PREDICTION_OPTS: PredictionOpts = PredictionOpts {
     min_segment: 10,
     max_overlap: 0.5,
     finished: 1024,
+    spread_pool: 8,
 };
 
 /// The restore options of every golden query (the runtime's defaults).
@@ -421,6 +460,7 @@ pub const RESTORE_OPTS: RestoreOpts = RestoreOpts {
     blend: 10,
     smooth_sigma: 2.0,
     smooth_radius: 5,
+    transition: TransitionOpt::Auto,
 };
 
 /// Global frame `offset` frames into sequence `seq` (clamped to the take).
@@ -533,7 +573,7 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
                 within `tolerance`; see tests/golden/README.md"
             .into(),
         blob: blob_name.into(),
-        build: "mograph build data/cmu --fps 30 --out tests/golden/cmu30.mgb".into(),
+        build: "mograph build data/cmu --fps 30 --transition-net data/nets/cmu-30fps.mgtn --out tests/golden/cmu30.mgb".into(),
         blob_bytes: bytes.len(),
         blob_crc32: crc32fast::hash(bytes),
         joints: j,

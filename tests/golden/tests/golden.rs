@@ -4,35 +4,31 @@
 //! (rewrites `tests/golden/cmu30.mgb` from the bundled data and `tests/golden/golden.json`
 //! from the native runtime's answers; review the diff before committing).
 
-use mograph::cli::build::BuildArgs;
+use clap::Parser;
 use mograph::pipeline;
 use mograph_golden::*;
-use std::path::PathBuf;
 
 fn bless() -> bool {
     std::env::var_os("MOGRAPH_BLESS").is_some_and(|v| v == "1")
 }
 
-/// What `mograph build data/cmu --fps 30 --out tests/golden/cmu30.mgb` writes.
-/// Sequence names record the input paths as given, so the build runs from the repository
-/// root on `data/cmu`, as the command does (every other path in these tests is absolute).
+/// The command that makes the golden blob (run from the repository root).
+pub const BUILD: &str =
+    "mograph build data/cmu --fps 30 --transition-net data/nets/cmu-30fps.mgtn --out tests/golden/cmu30.mgb";
+
+/// What [`BUILD`] writes. Sequence names record the input paths as given, so the build runs
+/// from the repository root on `data/cmu`, as the command does (every other path in these
+/// tests is absolute).
 fn fresh_blob() -> Vec<u8> {
     std::env::set_current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).unwrap();
-    let args = BuildArgs {
-        inputs: vec![PathBuf::from("data/cmu")],
-        out: PathBuf::from("unused.mgb"),
-        fps: Some(30.0),
-        stride: 20,
-        transitions: None,
-        knn: 5,
-        skip_bad: false,
-        clusters: 80,
-        code_bits: 48,
-        no_index: false,
+    let cli = mograph::cli::Cli::parse_from(BUILD.split_whitespace());
+    let mograph::cli::Command::Build(args) = cli.command else {
+        unreachable!("BUILD is a build command")
     };
-    pipeline::build(&args.inputs, &args.options())
-        .expect("build")
-        .blob
+    let mut options = args.options();
+    let net = std::fs::read(args.transition_net.as_ref().unwrap()).expect("the bundled network");
+    options.transition = pipeline::NetSource::Section(net);
+    pipeline::build(&args.inputs, &options).expect("build").blob
 }
 
 #[test]
