@@ -7,6 +7,7 @@
 pub mod atomic;
 pub mod blob;
 pub mod cli;
+pub mod eval;
 pub mod graph;
 pub mod index;
 pub mod ingest;

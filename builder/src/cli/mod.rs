@@ -4,6 +4,7 @@ pub mod bench;
 pub mod build;
 pub mod complete;
 pub mod demo;
+pub mod eval;
 pub mod inspect;
 pub mod predict;
 pub mod render;
@@ -39,6 +40,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Build a graph from the bundled CMU data and show what it can do.
     Demo(demo::DemoArgs),
+    /// The paper's prediction, completion and pose-search tables on held-out data.
+    Eval(eval::EvalArgs),
 }
 
 /// Runs the parsed command line.
@@ -52,5 +55,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Eval(a) => eval::run(a),
     }
 }

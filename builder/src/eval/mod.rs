@@ -1,0 +1,224 @@
+//! `mograph eval`: the paper's prediction, completion and pose-search tables on held-out
+//! data, with the baselines in the same run (issue 6).
+//!
+//! Every evaluation takes a training part (the graph is built from it, or given prebuilt)
+//! and a test part it never saw. [`Report`] holds one object per method, mapping metric names
+//! to numbers (nested by column where a table has columns), and prints as markdown.
+
+pub mod completion;
+pub mod metrics;
+pub mod pose_search;
+pub mod prediction;
+
+use crate::pipeline::{self, BuildOptions, LoadedDatabase};
+use anyhow::{bail, ensure, Context};
+use mograph_runtime::Blob;
+use serde_json::{Map, Value};
+use std::path::{Path, PathBuf};
+
+/// Where the data comes from.
+#[derive(Clone, Debug, Default)]
+pub struct DataSpec {
+    /// Training inputs (files, folders, `@list.txt`).
+    pub train: Vec<PathBuf>,
+    /// Held-out inputs.
+    pub test: Vec<PathBuf>,
+    /// A graph built from the training part (else it is built here).
+    pub graph: Option<PathBuf>,
+    /// Resample everything to this rate.
+    pub fps: Option<f32>,
+}
+
+/// Loaded train and test parts and the graph blob.
+pub struct EvalData {
+    /// The training part.
+    pub train: LoadedDatabase,
+    /// The held-out part.
+    pub test: LoadedDatabase,
+    /// Graph blob bytes.
+    pub blob: Vec<u8>,
+    /// Graph build seconds (0 when given).
+    pub build_seconds: f64,
+}
+
+impl EvalData {
+    /// Frame rate.
+    pub fn fps(&self) -> f32 {
+        self.train.fps
+    }
+
+    /// The blob view.
+    pub fn blob(&self) -> anyhow::Result<Blob<'_>> {
+        Blob::open(&self.blob).map_err(|e| anyhow::anyhow!("graph: {e}"))
+    }
+}
+
+fn load_part(what: &str, inputs: &[PathBuf], fps: Option<f32>) -> anyhow::Result<LoadedDatabase> {
+    ensure!(!inputs.is_empty(), "no --{what} inputs given");
+    let db = pipeline::load(
+        inputs,
+        &BuildOptions {
+            fps,
+            ..Default::default()
+        },
+    )
+    .with_context(|| format!("reading the {what} part"))?;
+    ensure!(
+        !db.sequences.is_empty() && !db.positions.is_empty(),
+        "the {what} part is empty (no frames)"
+    );
+    Ok(db)
+}
+
+/// Loads both parts (checking they agree on the frame rate) and builds or reads the graph.
+pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
+    let train = load_part("train", &spec.train, spec.fps)?;
+    let test = load_part("test", &spec.test, spec.fps)?;
+    if (train.fps - test.fps).abs() > 1e-3 {
+        bail!(
+            "test data is at {} fps but the training data at {} fps: pass --fps (or a --preset) to resample both",
+            test.fps,
+            train.fps
+        );
+    }
+    let names: std::collections::HashSet<&str> =
+        train.sequences.iter().map(|s| s.0.as_str()).collect();
+    if let Some(s) = test.sequences.iter().find(|s| names.contains(s.0.as_str())) {
+        bail!(
+            "take {} is in both the train and the test part: the test part must be held out",
+            s.0
+        );
+    }
+    let t = std::time::Instant::now();
+    let blob = match &spec.graph {
+        Some(g) => read_graph(g, train.fps)?,
+        None if build_graph => {
+            let sp = crate::progress::spinner("building the graph from the train part");
+            let sub = train.subset(|_| true);
+            let r = pipeline::build_from(sub, &BuildOptions::default())?;
+            sp.finish_and_clear();
+            r.blob
+        }
+        None => Vec::new(),
+    };
+    Ok(EvalData {
+        train,
+        test,
+        blob,
+        build_seconds: if spec.graph.is_some() {
+            0.0
+        } else {
+            t.elapsed().as_secs_f64()
+        },
+    })
+}
+
+/// Reads a graph and checks it is at the data's frame rate.
+pub fn read_graph(path: &Path, fps: f32) -> anyhow::Result<Vec<u8>> {
+    let bytes = crate::cli::inspect::read_blob(path)?;
+    let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if (blob.fps() - fps).abs() > 1e-3 {
+        bail!(
+            "{} is a {} fps graph but the data is read at {} fps: build the graph at that rate (mograph build --fps {}) or pass --fps {}",
+            path.display(),
+            blob.fps(),
+            fps,
+            fps,
+            blob.fps()
+        );
+    }
+    Ok(bytes)
+}
+
+/// A tiny deterministic generator (evaluations must pick the same windows every run).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// A number in `0..n`.
+    pub fn next(&mut self, n: usize) -> usize {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 33) as usize) % n.max(1)
+    }
+}
+
+/// At most `max` items of `v`, evenly spread (all when `max` is 0 or `v` is shorter).
+pub fn spread<T: Clone>(v: &[T], max: usize) -> Vec<T> {
+    if max == 0 || v.len() <= max {
+        return v.to_vec();
+    }
+    (0..max).map(|i| v[i * v.len() / max].clone()).collect()
+}
+
+/// Start frames (global, into the part's positions) of windows of `window` frames, `stride`
+/// apart, inside every take.
+pub fn window_starts(db: &LoadedDatabase, window: usize, stride: usize) -> Vec<usize> {
+    crate::transition::data::window_starts(&db.sequences, window, stride)
+}
+
+/// Results: method -> metric (or column -> metric) -> number, plus notes, and markdown tables.
+#[derive(Default)]
+pub struct Report {
+    /// One object per method.
+    pub methods: Map<String, Value>,
+    /// Protocol facts (window counts, thresholds...), written under `"protocol"`.
+    pub protocol: Map<String, Value>,
+    /// Markdown text.
+    pub markdown: String,
+}
+
+impl Report {
+    /// Sets `methods[method][path...] = value`.
+    pub fn set(&mut self, method: &str, path: &[&str], value: f64) {
+        let mut obj = self
+            .methods
+            .entry(method.to_string())
+            .or_insert_with(|| Value::Object(Map::new()));
+        for (i, key) in path.iter().enumerate() {
+            let map = match obj {
+                Value::Object(m) => m,
+                _ => return,
+            };
+            if i + 1 == path.len() {
+                let v = serde_json::Number::from_f64(value)
+                    .map(Value::Number)
+                    .unwrap_or(Value::Null);
+                map.insert(key.to_string(), v);
+                return;
+            }
+            obj = map
+                .entry(key.to_string())
+                .or_insert_with(|| Value::Object(Map::new()));
+        }
+    }
+
+    /// A protocol note.
+    pub fn note(&mut self, key: &str, value: impl Into<Value>) {
+        self.protocol.insert(key.to_string(), value.into());
+    }
+
+    /// The JSON document.
+    pub fn json(&self) -> Value {
+        let mut m = self.methods.clone();
+        m.insert("protocol".into(), Value::Object(self.protocol.clone()));
+        Value::Object(m)
+    }
+
+    /// Writes the JSON document.
+    pub fn write_json(&self, path: &Path) -> anyhow::Result<()> {
+        let text = serde_json::to_string_pretty(&self.json())?;
+        crate::atomic::write(path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+/// A number for a table cell ("–" when not a number).
+pub fn cell(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "–".into()
+    }
+}

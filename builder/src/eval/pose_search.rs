@@ -1,0 +1,268 @@
+//! Pose search, the paper's Tables 3 and 4 protocol: held-out query poses; positives are the
+//! database poses within a stated aligned-distance threshold of the query; mAP, P@5, P@10
+//! and queries per second per code length and per cluster count, brute force in the same
+//! run. The index is rebuilt for every setting (the graph once).
+
+use super::metrics::{average_precision, precision_at};
+use super::{cell, EvalData, Lcg, Report};
+use crate::blob::{BlobContents, IndexContents};
+use crate::graph::EdgeKind;
+use crate::index::{build_index, IndexOptions};
+use crate::ingest::canonical;
+use crate::pipeline::{self, BuildOptions, BuildReport};
+use anyhow::anyhow;
+use mograph_runtime::blob::edge_kind;
+use mograph_runtime::pose::pose_distance;
+use mograph_runtime::search::{PoseMatch, PoseSearchJob, SearchMode};
+use mograph_runtime::{Arena, Blob};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Protocol parameters.
+#[derive(Clone, Debug)]
+pub struct PoseSearchProtocol {
+    /// Query poses from the held-out part.
+    pub queries: usize,
+    /// Positive threshold: aligned RMS joint distance in metres.
+    pub threshold: f32,
+    /// Ranked list length (mAP is AP over this list).
+    pub list: usize,
+    /// Code lengths to try (clusters fixed at `default_clusters`).
+    pub code_bits: Vec<usize>,
+    /// Cluster counts to try (code length fixed at `default_bits`).
+    pub clusters: Vec<usize>,
+    /// Fixed cluster count of the code-length sweep.
+    pub default_clusters: usize,
+    /// Fixed code length of the cluster sweep.
+    pub default_bits: usize,
+    /// The hashed search setting.
+    pub mode: SearchMode,
+}
+
+/// Longest code the index and runtime store (`u64` codes).
+pub const MAX_CODE_BITS: usize = 64;
+
+fn encode(r: &BuildReport, index: Option<&IndexContents>) -> anyhow::Result<Vec<u8>> {
+    let names: Vec<String> = canonical::JOINTS.iter().map(|s| s.to_string()).collect();
+    let kinds: Vec<u8> = r
+        .graph
+        .edge_kinds
+        .iter()
+        .map(|k| match k {
+            EdgeKind::Sequence => edge_kind::SEQUENCE,
+            EdgeKind::Transition => edge_kind::TRANSITION,
+        })
+        .collect();
+    let curve: Vec<f32> = r.graph.penalty_curve.iter().map(|v| *v as f32).collect();
+    BlobContents {
+        fps: r.db.fps,
+        joint_names: &names,
+        parents: &canonical::PARENTS,
+        sequences: &r.db.sequences,
+        positions: &r.db.positions,
+        stride: crate::graph::GraphOptions::default().stride,
+        node_frames: &r.graph.node_frame,
+        edge_offsets: &r.graph.edge_offsets,
+        edge_targets: &r.graph.edge_targets,
+        edge_kinds: &kinds,
+        edge_costs: &r.graph.edge_costs,
+        transition_nodes: r.graph.transition_nodes.len() as u32,
+        largest_scc_nodes: r.graph.largest_scc_nodes as u32,
+        penalty_curve: &curve,
+        pose_norm: r.graph.pose_norm,
+        motion_norm: r.graph.motion_norm,
+        index: index,
+        arena: &[],
+        transition_net: None,
+    }
+    .encode()
+}
+
+/// Runs `queries` through `mode`: (QPS, ranked frames per query).
+fn run_queries(
+    blob: &Blob,
+    queries: &[&[[f32; 3]]],
+    mode: SearchMode,
+    list: usize,
+) -> anyhow::Result<(f64, Vec<Vec<u32>>)> {
+    let mut arena = vec![0u8; PoseSearchJob::arena_bytes(mode).max(64)];
+    let mut out = vec![PoseMatch::default(); list];
+    let mut ranked = Vec::with_capacity(queries.len());
+    let t = Instant::now();
+    for q in queries {
+        let n = PoseSearchJob {
+            blob,
+            pose: q,
+            mode,
+            out: &mut out,
+        }
+        .run(&mut Arena::new(&mut arena))
+        .map_err(|e| anyhow!("pose search: {e}"))?;
+        ranked.push(out[..n].iter().map(|m| m.frame).collect());
+    }
+    let qps = queries.len() as f64 / t.elapsed().as_secs_f64();
+    Ok((qps, ranked))
+}
+
+/// (mAP, P@5, P@10) of ranked lists against the per-query positive sets.
+fn score(ranked: &[Vec<u32>], dist: &[Vec<f32>], threshold: f32) -> (f64, f64, f64) {
+    let (mut ap, mut p5, mut p10, mut n) = (0.0, 0.0, 0.0, 0usize);
+    for (r, d) in ranked.iter().zip(dist) {
+        let positives = d.iter().filter(|&&x| x <= threshold).count();
+        if positives == 0 {
+            continue;
+        }
+        let rel: Vec<bool> = r.iter().map(|&f| d[f as usize] <= threshold).collect();
+        ap += average_precision(&rel, positives);
+        p5 += precision_at(&rel, 5);
+        p10 += precision_at(&rel, 10);
+        n += 1;
+    }
+    let n = n.max(1) as f64;
+    (ap / n, p5 / n, p10 / n)
+}
+
+/// Runs the evaluation. The graph is built from the training part here (without an index),
+/// then re-encoded with each index setting.
+pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Report> {
+    let j = data.train.joints;
+    let sp = crate::progress::spinner("building the graph from the train part");
+    let built = pipeline::build_from(
+        data.train.subset(|_| true),
+        &BuildOptions {
+            index: None,
+            ..Default::default()
+        },
+    )?;
+    sp.finish_and_clear();
+    let frames = built.db.positions.len() / j;
+    let mut rng = Lcg(7);
+    let test_frames = data.test.positions.len() / j;
+    let queries: Vec<&[[f32; 3]]> = (0..p.queries)
+        .map(|_| {
+            let f = rng.next(test_frames);
+            &data.test.positions[f * j..(f + 1) * j]
+        })
+        .collect();
+    // Exact distances to every database pose: the positives.
+    let bar = crate::progress::bar(queries.len() as u64, "distances (positives)");
+    let dist: Vec<Vec<f32>> = queries
+        .par_iter()
+        .map(|q| {
+            let d = built
+                .db
+                .positions
+                .chunks_exact(j)
+                .map(|db| pose_distance(q, db))
+                .collect();
+            bar.inc(1);
+            d
+        })
+        .collect();
+    bar.finish_and_clear();
+    let pos_counts: Vec<usize> = dist
+        .iter()
+        .map(|d| d.iter().filter(|&&x| x <= p.threshold).count())
+        .collect();
+    let with_pos = pos_counts.iter().filter(|&&c| c > 0).count();
+    let mut sorted = pos_counts.clone();
+    sorted.sort_unstable();
+    let median_pos = sorted.get(sorted.len() / 2).copied().unwrap_or(0);
+
+    let mut report = Report::default();
+    // Brute force (exact search; the index is not used).
+    let plain = encode(&built, None)?;
+    let blob = Blob::open(&plain).map_err(|e| anyhow!("{e}"))?;
+    let (bf_qps, bf_ranked) = run_queries(&blob, &queries, SearchMode::Exact, p.list)?;
+    let (bf_map, bf_p5, bf_p10) = score(&bf_ranked, &dist, p.threshold);
+    for (k, v) in [("mAP", bf_map), ("P@5", bf_p5), ("P@10", bf_p10), ("QPS", bf_qps)] {
+        report.set("brute_force", &[k], v);
+    }
+    let (probes, rerank) = match p.mode {
+        SearchMode::Hashed { probes, rerank } => (probes, rerank),
+        SearchMode::Exact => (0, 0),
+    };
+    let mut md = format!(
+        "{} held-out query poses against {frames} database frames; positives: database poses within {} m aligned RMS joint distance (median {median_pos} per query; {with_pos} queries have at least one and are scored); mAP = AP over the top {} results; hashed search: {probes} probes, {rerank} re-ranked; one thread.\n\n",
+        queries.len(),
+        p.threshold,
+        p.list
+    );
+    md += "| setting | mAP | P@5 | P@10 | QPS | QPS vs brute force | mAP vs brute force |\n|---|---:|---:|---:|---:|---:|---:|\n";
+    md += &format!(
+        "| brute force | {} | {} | {} | {:.0} | 1x | 100% |\n",
+        cell(bf_map, 3),
+        cell(bf_p5, 3),
+        cell(bf_p10, 3),
+        bf_qps
+    );
+    let mut settings: Vec<(&str, usize, usize)> = Vec::new();
+    for &b in &p.code_bits {
+        settings.push(("bits", b, p.default_clusters));
+    }
+    for &c in &p.clusters {
+        settings.push(("clusters", p.default_bits, c));
+    }
+    let cap = (frames / 256).max(1);
+    for (kind, bits, clusters) in settings {
+        let label = if kind == "bits" {
+            format!("{bits} bits, {clusters} clusters")
+        } else {
+            format!("{clusters} clusters, {bits} bits")
+        };
+        let key = if kind == "bits" {
+            format!("{bits}")
+        } else {
+            format!("{clusters}")
+        };
+        let group = if kind == "bits" { "code_bits" } else { "clusters" };
+        if bits > MAX_CODE_BITS {
+            md += &format!(
+                "| {label} | not available: codes are stored as u64 (at most {MAX_CODE_BITS} bits) | | | | | |\n"
+            );
+            continue;
+        }
+        let sp = crate::progress::spinner(&format!("index: {label}"));
+        let index = build_index(
+            &built.db.positions,
+            j,
+            &IndexOptions {
+                clusters: clusters.min(cap),
+                code_bits: bits,
+                ..Default::default()
+            },
+        )?;
+        sp.finish_and_clear();
+        let bytes = encode(&built, Some(&index))?;
+        let blob = Blob::open(&bytes).map_err(|e| anyhow!("{e}"))?;
+        let (qps, ranked) = run_queries(&blob, &queries, p.mode, p.list)?;
+        let (map, p5, p10) = score(&ranked, &dist, p.threshold);
+        for (k, v) in [("mAP", map), ("P@5", p5), ("P@10", p10), ("QPS", qps)] {
+            report.set("graph", &[group, &key, k], v);
+        }
+        md += &format!(
+            "| {label}{} | {} | {} | {} | {:.0} | {:.0}x | {:.1}% |\n",
+            if clusters > cap {
+                format!(" (capped at {cap})")
+            } else {
+                String::new()
+            },
+            cell(map, 3),
+            cell(p5, 3),
+            cell(p10, 3),
+            qps,
+            qps / bf_qps,
+            100.0 * map / bf_map
+        );
+    }
+    report.note("queries", queries.len());
+    report.note("scored_queries", with_pos);
+    report.note("threshold_m", p.threshold as f64);
+    report.note("median_positives", median_pos);
+    report.note("database_frames", frames);
+    report.note("list", p.list);
+    report.note("probes", probes);
+    report.note("rerank", rerank);
+    report.markdown = md;
+    Ok(report)
+}
