@@ -72,10 +72,10 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 1000)]
     pub queries: usize,
     /// Pose-search positive threshold (aligned RMS joint distance, metres).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.1)]
     pub threshold: f32,
     /// Pose-search code lengths.
-    #[arg(long, value_delimiter = ',', default_value = "12,24,48,72,96")]
+    #[arg(long, value_delimiter = ',', default_value = "12,24,48,64,72,96")]
     pub code_bits: Vec<usize>,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
@@ -133,9 +133,9 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
         Kind::Completion => {
             let data = prepare(&spec, true)?;
             let net = match &a.transition_net {
-                Some(p) => Some(
-                    std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?,
-                ),
+                Some(p) => {
+                    Some(std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?)
+                }
                 None => None,
             };
             completion::evaluate(

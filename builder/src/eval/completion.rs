@@ -108,7 +108,10 @@ pub fn evaluate(
     // Normalization statistics from training windows (local frame of the last seed frame).
     let longest = p.gaps.iter().copied().max().unwrap_or(0);
     let stat_starts = window_starts(&data.train, p.seed + longest + 1, 20);
-    ensure!(!stat_starts.is_empty(), "no training take is long enough for the statistics");
+    ensure!(
+        !stat_starts.is_empty(),
+        "no training take is long enough for the statistics"
+    );
     let mut stat_frames = Vec::new();
     for &s in &stat_starts {
         let w = &data.train.positions[s * j..(s + p.seed + longest + 1) * j];
@@ -159,7 +162,11 @@ pub fn evaluate(
                     Default::default(),
                 )?;
                 let ok = !found.is_empty();
-                let g = if ok { score(&found[0].frames) } else { score(&linear) };
+                let g = if ok {
+                    score(&found[0].frames)
+                } else {
+                    score(&linear)
+                };
                 let l = score(&linear);
                 let t = match &net {
                     Some(net) => {
@@ -185,8 +192,15 @@ pub fn evaluate(
                 report.set(methods[m], &[&key, "NPSS"], gap_cells[m][gi].1);
             }
         }
-        report.set("graph", &[&format!("gap_{n}"), "found"], found as f64 / per.len() as f64);
-        gap_notes.push(format!("n = {n}: {} windows, graph found a path for {found}", per.len()));
+        report.set(
+            "graph",
+            &[&format!("gap_{n}"), "found"],
+            found as f64 / per.len() as f64,
+        );
+        gap_notes.push(format!(
+            "n = {n}: {} windows, graph found a path for {found}",
+            per.len()
+        ));
     }
     let labels = [
         "graph search (this)",
@@ -248,7 +262,7 @@ pub fn evaluate(
     report.set("mocap", &["foot_skating"], mocap_skate);
     report.set("mocap", &["acceleration"], mocap_acc);
 
-    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m):\n\n| length | pairs | method | found | foot skating | jerk | discontinuity | start error | end error |\n|---|---|---|---:|---:|---:|---:|---:|---:|\n";
+    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m):\n\n| length | pairs | method | found | foot skating | jerk | jerk / mocap | discontinuity | start error | end error |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
     let mut rng = Lcg(11);
     let long_opts = CompletionOptions {
         max_jumps: p.long_jumps,
@@ -259,7 +273,7 @@ pub fn evaluate(
         let long_takes: Vec<usize> = (0..data.test.sequences.len())
             .filter(|&t| data.test.sequences[t].1 > len)
             .collect();
-        let natural = long_takes.len() >= 2;
+        let natural = !long_takes.is_empty();
         let pairs: Vec<(usize, usize)> = (0..p.pairs)
             .map(|_| {
                 if natural {
@@ -280,15 +294,8 @@ pub fn evaluate(
             .map(|&(s, e)| {
                 let pos = &data.test.positions;
                 let (a, b) = (&pos[s * j..(s + 1) * j], &pos[e * j..(e + 1) * j]);
-                let found = query::complete(
-                    &blob,
-                    a,
-                    b,
-                    len as u32,
-                    1,
-                    long_opts,
-                    Default::default(),
-                )?;
+                let found =
+                    query::complete(&blob, a, b, len as u32, 1, long_opts, Default::default())?;
                 bar.inc(1);
                 let Some(g) = found.first() else {
                     return Ok(None);
@@ -316,8 +323,9 @@ pub fn evaluate(
                 let mut junctions = Vec::new();
                 for seg in &g.plan.segments()[..g.plan.segments().len().saturating_sub(1)] {
                     cum += seg.len() as f64;
-                    junctions
-                        .push(((cum - 0.5) * (len - 1) as f64 / (natural_len - 1.0)).round() as usize);
+                    junctions.push(
+                        ((cum - 0.5) * (len - 1) as f64 / (natural_len - 1.0)).round() as usize,
+                    );
                 }
                 let gs = score(&g.frames, &junctions);
                 let ls = score(&lerp_motion(a, b, len), &[]);
@@ -342,37 +350,56 @@ pub fn evaluate(
                 continue;
             }
             let mean = |c: usize| {
-                let v: Vec<f64> = ok.iter().map(|r| r[m][c]).filter(|v| v.is_finite()).collect();
+                let v: Vec<f64> = ok
+                    .iter()
+                    .map(|r| r[m][c])
+                    .filter(|v| v.is_finite())
+                    .collect();
                 if v.is_empty() {
                     f64::NAN
                 } else {
                     v.iter().sum::<f64>() / v.len() as f64
                 }
             };
-            let names = ["foot_skating", "jerk", "discontinuity", "start_error", "end_error"];
+            let names = [
+                "foot_skating",
+                "jerk",
+                "discontinuity",
+                "start_error",
+                "end_error",
+            ];
             for (c, name) in names.iter().enumerate() {
                 report.set(methods[m], &[&key, name], mean(c));
             }
-            report.set(methods[m], &[&key, "found"], ok.len() as f64 / pairs.len() as f64);
+            report.set(methods[m], &[&key, "jerk_vs_mocap"], mean(1) / mocap_jerk);
+            let found = if m == 0 { ok.len() } else { pairs.len() };
+            report.set(
+                methods[m],
+                &[&key, "found"],
+                found as f64 / pairs.len() as f64,
+            );
             md += &format!(
-                "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} |\n",
+                "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} | {} |\n",
                 pairs.len(),
                 labels[m],
                 if m == 0 { ok.len() } else { pairs.len() },
                 pairs.len(),
                 cell(mean(0), 3),
                 cell(mean(1), 1),
+                cell(mean(1) / mocap_jerk, 2),
                 cell(mean(2), 1),
                 cell(mean(3), 3),
                 cell(mean(4), 3)
             );
         }
         if net.is_none() {
-            md += &format!("| {sec} s | | transition network alone | no network given | | | | | |\n");
+            md += &format!(
+                "| {sec} s | | transition network alone | no network given | | | | | | |\n"
+            );
         }
     }
     md += &format!(
-        "\nBaselines are scored on the pairs the graph found. Held-out mocap reference: foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s². Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when fewer than 2 held-out takes are that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps.\n",
+        "\nBaselines are scored on the pairs the graph found. Held-out mocap reference: foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s². Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps.\n",
         mocap_skate, mocap_jerk, mocap_acc, p.foot_height, p.long_jumps
     );
     report.note("gap_windows", gap_notes.join("; "));

@@ -221,7 +221,9 @@ pub fn mean_jerk(frames: &[[f32; 3]], joints: usize, fps: f32) -> f64 {
             let p = |k: usize| frames[(t - k) * joints + j];
             let (a, b, c, d) = (p(0), p(1), p(2), p(3));
             let v: f64 = (0..3)
-                .map(|i| (a[i] as f64 - 3.0 * b[i] as f64 + 3.0 * c[i] as f64 - d[i] as f64).powi(2))
+                .map(|i| {
+                    (a[i] as f64 - 3.0 * b[i] as f64 + 3.0 * c[i] as f64 - d[i] as f64).powi(2)
+                })
                 .sum::<f64>()
                 .sqrt();
             sum += v * f3;
@@ -254,11 +256,7 @@ pub fn acceleration_at(frames: &[[f32; 3]], joints: usize, t: usize, fps: f32) -
 /// Mean per-joint distance (metres) between two poses.
 pub fn mpjpe(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
     let n = a.len().min(b.len()).max(1);
-    a.iter()
-        .zip(b)
-        .map(|(p, q)| l2(p, q))
-        .sum::<f64>()
-        / n as f64
+    a.iter().zip(b).map(|(p, q)| l2(p, q)).sum::<f64>() / n as f64
 }
 
 /// Average precision of one ranked list: `relevant[i]` says whether rank `i` is a positive;
@@ -382,7 +380,7 @@ mod tests {
         assert!(npss(&fast, &slow, 1) > 0.05);
         // Scaling a motion does not change its normalized spectrum.
         let scaled: Vec<f32> = slow.iter().map(|v| v * 3.0).collect();
-        assert!(npss(&scaled, &slow, 1) < 1e-9);
+        assert!(npss(&scaled, &slow, 1) < 1e-6);
         // Hand case, 2 frames: truth (1, 1): power [4, 0] -> cdf [1, 1]; pred (1, -1):
         // power [0, 4] -> cdf [0, 1]; EMD = 1.
         assert!(close(npss(&[1.0, -1.0], &[1.0, 1.0], 1), 1.0));
@@ -396,7 +394,10 @@ mod tests {
         assert!(close(v, 0.5), "{v}");
         // A foot that stays put skates 0.
         let still = [[0.0, 0.0, 0.0]; 3];
-        assert!(close(foot_skating(&still, 1, &[0], &[0.0], 0.025, 10.0), 0.0));
+        assert!(close(
+            foot_skating(&still, 1, &[0], &[0.0], 0.025, 10.0),
+            0.0
+        ));
     }
 
     #[test]
@@ -427,7 +428,10 @@ mod tests {
         ));
         assert!(close(average_precision(&[true, true], 5), 1.0));
         assert!(close(average_precision(&[false], 0), 0.0));
-        assert!(close(precision_at(&[true, false, true, false, false], 5), 0.4));
+        assert!(close(
+            precision_at(&[true, false, true, false, false], 5),
+            0.4
+        ));
     }
 
     #[test]

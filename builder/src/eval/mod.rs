@@ -222,3 +222,158 @@ pub fn cell(v: f64, digits: usize) -> String {
         "–".into()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::completion::{self, CompletionProtocol};
+    use super::pose_search::{self, PoseSearchProtocol};
+    use super::prediction::{self, PredictionProtocol};
+    use super::*;
+    use mograph_runtime::search::SearchMode;
+
+    fn get(r: &Report, path: &[&str]) -> f64 {
+        let mut v = &Value::Object(r.methods.clone());
+        for k in path {
+            v = &v[*k];
+        }
+        v.as_f64().unwrap_or(f64::NAN)
+    }
+
+    fn spec(fps: f32) -> DataSpec {
+        let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../data/cmu-expmap");
+        let f = |a: &str, n: usize| d.join(format!("{a}/{a}_{n}.txt.gz"));
+        DataSpec {
+            train: vec![
+                f("walking", 1),
+                f("walking", 2),
+                f("walking", 3),
+                f("running", 1),
+                f("running", 2),
+                f("jumping", 1),
+            ],
+            test: vec![f("walking", 5), f("running", 5)],
+            graph: None,
+            fps: Some(fps),
+        }
+    }
+
+    /// All three evaluations end to end on the bundled data (held-out takes).
+    #[test]
+    fn eval_end_to_end_on_bundled_data() {
+        let data = prepare(&spec(30.0), true).unwrap();
+        assert!(data.test.sequences.len() == 2 && data.train.sequences.len() == 6);
+        // A graph at another rate than the data is refused with both rates named.
+        let dir = tempfile::tempdir().unwrap();
+        let g = dir.path().join("g.mgb");
+        std::fs::write(&g, &data.blob).unwrap();
+        let e = read_graph(&g, 50.0)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains("30 fps graph") && e.contains("50 fps"), "{e}");
+        assert!(read_graph(&g, 30.0).is_ok());
+
+        let p = prediction::evaluate(
+            &data,
+            &PredictionProtocol {
+                history: 15,
+                future: 30,
+                samples: 10,
+                tau: 0.5,
+                max_windows: 8,
+                train_stride: 15,
+                max_jumps: 4,
+            },
+        )
+        .unwrap();
+        assert_eq!(get(&p, &["zero_velocity", "APD"]), 0.0);
+        assert!(get(&p, &["graph", "APD"]) > 0.0);
+        assert!(get(&p, &["nearest_neighbour", "APD"]) > 0.0);
+        let (g, z) = (
+            get(&p, &["graph", "ADE"]),
+            get(&p, &["zero_velocity", "ADE"]),
+        );
+        assert!(
+            g.is_finite() && g > 0.0 && g < z,
+            "graph ADE {g}, zero velocity {z}"
+        );
+        assert!(get(&p, &["graph", "MMADE"]) >= get(&p, &["graph", "ADE"]) - 1e-9);
+        assert!(p.markdown.contains("| zero velocity |"));
+
+        let c = completion::evaluate(
+            &data,
+            &CompletionProtocol {
+                seed: 10,
+                gaps: vec![5, 15],
+                gap_stride: 40,
+                max_windows: 6,
+                seconds: vec![1.0, 2.0],
+                pairs: 4,
+                long_jumps: 6,
+                foot_height: 0.025,
+            },
+            None,
+        )
+        .unwrap();
+        let l = get(&c, &["linear_interpolation", "gap_15", "L2P"]);
+        assert!(l.is_finite() && l > 0.0);
+        assert!(get(&c, &["linear_interpolation", "gap_5", "NPSS"]) >= 0.0);
+        assert!(get(&c, &["graph", "gap_15", "L2P"]).is_finite());
+        assert!(c.methods.get("transition_network").is_none());
+        assert!(c.markdown.contains("no network given"));
+        let found = get(&c, &["graph", "1s", "found"]);
+        assert!((0.0..=1.0).contains(&found));
+        if found > 0.0 {
+            assert!(get(&c, &["linear_interpolation", "1s", "start_error"]) < 1e-6);
+            assert!(get(&c, &["linear_interpolation", "1s", "jerk"]) < 0.1);
+        }
+
+        let s = pose_search::evaluate(
+            &data,
+            &PoseSearchProtocol {
+                queries: 40,
+                threshold: 0.1,
+                list: 20,
+                code_bits: vec![16, 96],
+                clusters: vec![],
+                default_clusters: 8,
+                default_bits: 48,
+                mode: SearchMode::DEFAULT_HASHED,
+            },
+        )
+        .unwrap();
+        assert!(get(&s, &["brute_force", "mAP"]) > 0.99);
+        let m = get(&s, &["graph", "code_bits", "16", "mAP"]);
+        assert!(m > 0.0 && m <= 1.0 + 1e-9, "{m}");
+        assert!(s.markdown.contains("not available"));
+    }
+
+    #[test]
+    fn overlapping_split_and_wrong_fps_are_errors() {
+        let mut sp = spec(30.0);
+        sp.test.push(sp.train[0].clone());
+        let e = prepare(&sp, false)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains("in both the train and the test part"), "{e}");
+        let mut sp = spec(30.0);
+        sp.test.clear();
+        let e = prepare(&sp, false)
+            .err()
+            .map(|e| format!("{e:#}"))
+            .unwrap_or_default();
+        assert!(e.contains("no --test inputs"), "{e}");
+    }
+
+    #[test]
+    fn report_nests_and_spread_is_even() {
+        let mut r = Report::default();
+        r.set("graph", &["gap_5", "L2P"], 1.5);
+        r.set("graph", &["gap_5", "NPSS"], 0.25);
+        assert_eq!(r.json()["graph"]["gap_5"]["L2P"], 1.5);
+        assert_eq!(r.json()["graph"]["gap_5"]["NPSS"], 0.25);
+        assert_eq!(spread(&[0, 1, 2, 3, 4, 5], 3), vec![0, 2, 4]);
+        assert_eq!(spread(&[0, 1], 5), vec![0, 1]);
+    }
+}

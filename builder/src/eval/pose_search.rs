@@ -71,7 +71,7 @@ fn encode(r: &BuildReport, index: Option<&IndexContents>) -> anyhow::Result<Vec<
         penalty_curve: &curve,
         pose_norm: r.graph.pose_norm,
         motion_norm: r.graph.motion_norm,
-        index: index,
+        index,
         arena: &[],
         transition_net: None,
     }
@@ -175,7 +175,12 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     let blob = Blob::open(&plain).map_err(|e| anyhow!("{e}"))?;
     let (bf_qps, bf_ranked) = run_queries(&blob, &queries, SearchMode::Exact, p.list)?;
     let (bf_map, bf_p5, bf_p10) = score(&bf_ranked, &dist, p.threshold);
-    for (k, v) in [("mAP", bf_map), ("P@5", bf_p5), ("P@10", bf_p10), ("QPS", bf_qps)] {
+    for (k, v) in [
+        ("mAP", bf_map),
+        ("P@5", bf_p5),
+        ("P@10", bf_p10),
+        ("QPS", bf_qps),
+    ] {
         report.set("brute_force", &[k], v);
     }
     let (probes, rerank) = match p.mode {
@@ -215,7 +220,11 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         } else {
             format!("{clusters}")
         };
-        let group = if kind == "bits" { "code_bits" } else { "clusters" };
+        let group = if kind == "bits" {
+            "code_bits"
+        } else {
+            "clusters"
+        };
         if bits > MAX_CODE_BITS {
             md += &format!(
                 "| {label} | not available: codes are stored as u64 (at most {MAX_CODE_BITS} bits) | | | | | |\n"

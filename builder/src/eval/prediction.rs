@@ -101,14 +101,12 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
         .map(|&s| local_history(&train[s * j..(s + h) * j], j, h).0)
         .collect();
 
-    let bytes = &data.blob;
     let blob = data.blob()?;
     ensure!(blob.joints() == j, "graph and data joint counts differ");
     let options = PredictionOptions {
         max_jumps: p.max_jumps,
         ..Default::default()
     };
-    let _ = bytes;
     let bar = crate::progress::bar(starts.len() as u64, "prediction windows");
     struct Row {
         graph: Vec<Vec<f32>>,
@@ -120,14 +118,7 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
             let w = window(s);
             let hist = &w[..h * j];
             // The method: K futures from the graph, restored from the last observed pose.
-            let futures = query::predict(
-                &blob,
-                hist,
-                f as u32,
-                k,
-                options,
-                Default::default(),
-            )?;
+            let futures = query::predict(&blob, hist, f as u32, k, options, Default::default())?;
             let graph = futures
                 .iter()
                 .map(|m| root_relative(&m.frames[j..], j))
@@ -170,10 +161,8 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
     let methods = ["graph", "zero_velocity", "nearest_neighbour"];
     let mut sums = [[0.0f64; 5]; 3];
     let mut counted = [0usize; 3];
-    for (i, &s) in starts.iter().enumerate() {
+    for i in 0..starts.len() {
         let zero: Vec<f32> = lasts[i].repeat(f);
-        let w = window(s);
-        let _ = w;
         let samples: [Vec<&[f32]>; 3] = [
             rows[i].graph.iter().map(|v| v.as_slice()).collect(),
             vec![zero.as_slice()],
@@ -201,15 +190,22 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
         }
     }
     let names = ["APD", "ADE", "FDE", "MMADE", "MMFDE"];
-    let mut md = format!(
-        "| method | APD | ADE | FDE | MMADE | MMFDE |\n|---|---:|---:|---:|---:|---:|\n"
-    );
-    let label = ["graph search (this)", "zero velocity", "nearest neighbour (K training futures)"];
+    let mut md = "| method | APD | ADE | FDE | MMADE | MMFDE |\n|---|---:|---:|---:|---:|---:|\n"
+        .to_string();
+    let label = [
+        "graph search (this)",
+        "zero velocity",
+        "nearest neighbour (K training futures)",
+    ];
     for m in 0..3 {
         let n = counted[m].max(1) as f64;
         let mut row = format!("| {} |", label[m]);
         for (c, name) in names.iter().enumerate() {
-            let v = if counted[m] == 0 { f64::NAN } else { sums[m][c] / n };
+            let v = if counted[m] == 0 {
+                f64::NAN
+            } else {
+                sums[m][c] / n
+            };
             report.set(methods[m], &[name], v);
             row += &format!(" {} |", cell(v, 3));
         }
@@ -227,7 +223,7 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
     report.note("tau", p.tau);
     report.note("mean_group_size", mean_group);
     report.note("train_windows", train_starts.len());
-    report.note("graph_windows_with_no_future", counted[0] as f64 - starts.len() as f64);
+    report.note("graph_windows_with_no_future", starts.len() - counted[0]);
     report.markdown = format!(
         "{} test windows (of {} with stride H = {h}; H = {h}, F = {f} at {} fps), K = {k}; root-relative metres, root dropped; MM ground truth: last history pose within {} (mean group size {:.1}); graph returned {:.1} futures per window on average (of {k}); nearest neighbour retrieves from {} training windows.\n\n{md}",
         starts.len(),
