@@ -262,7 +262,7 @@ pub fn evaluate(
     report.set("mocap", &["foot_skating"], mocap_skate);
     report.set("mocap", &["acceleration"], mocap_acc);
 
-    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m):\n\n| length | pairs | method | found | foot skating | jerk | jerk / mocap | discontinuity | start error | end error |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
+    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m):\n\n| length | pairs | method | scored (= graph found) | foot skating | jerk | jerk / mocap | discontinuity | start error | end error |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
     let mut rng = Lcg(11);
     let long_opts = CompletionOptions {
         max_jumps: p.long_jumps,
@@ -382,7 +382,7 @@ pub fn evaluate(
                 "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} | {} |\n",
                 pairs.len(),
                 labels[m],
-                if m == 0 { ok.len() } else { pairs.len() },
+                ok.len(),
                 pairs.len(),
                 cell(mean(0), 3),
                 cell(mean(1), 1),
