@@ -46,13 +46,13 @@ BN=(--train "@$OUT/bn-train.txt" --test "@$OUT/bn-test.txt")
 BNN=(--train "@$OUT/bn-net-train.txt" --test "@$OUT/bn-net-test.txt")
 CMU=(--train "@$OUT/cmu-train.txt" --test "@$OUT/cmu-test.txt")
 
-run bn-prediction-h36m prediction "${BN[@]}" --preset h36m --windows 400
+run bn-prediction-h36m prediction "${BN[@]}" --preset h36m
 run cmu-prediction-h36m prediction "${CMU[@]}" --preset h36m --windows 400
 run cmu-prediction-humaneva prediction "${CMU[@]}" --preset humaneva --windows 400
 run bn-completion completion "${BN[@]}" --fps 30 --windows 300 --pairs 20
 run bn-net-completion completion "${BNN[@]}" --fps 30 --windows 300 --pairs 20 "${net_args[@]}"
-run cmu-completion completion "${CMU[@]}" --fps 30 --windows 300 --pairs 20 "${net_args[@]}"
-run bn-pose-search pose-search "${BN[@]}" --queries 1000 --threshold 0.1
+run cmu-completion completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 "${net_args[@]}"
+run bn-pose-search pose-search "${BN[@]}" --queries 1000 --threshold 0.05
 
 # Assemble the BENCHMARKS.md section.
 sec=$OUT/section.md
