@@ -56,7 +56,8 @@ pub struct EvalArgs {
     /// Stride of the training windows nearest-neighbour prediction retrieves from.
     #[arg(long, default_value_t = 25)]
     pub train_stride: usize,
-    /// Transition network section (.mgtn, a TRANSITION_NET section) for the completion baseline.
+    /// Transition network section (.mgtn) for the completion baseline (default: the graph's own,
+    /// when `--graph` has one).
     #[arg(long)]
     pub transition_net: Option<PathBuf>,
     /// Stride between gap-filling windows.

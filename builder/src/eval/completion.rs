@@ -99,7 +99,8 @@ pub fn evaluate(
             );
             Some(n)
         }
-        None => None,
+        // Without a file, the graph's own network (which the graph method uses too).
+        None => blob.transition_net().copied(),
     };
     let mut report = Report::default();
     let methods = ["graph", "linear_interpolation", "transition_network"];

@@ -74,6 +74,7 @@ fn encode(r: &BuildReport, index: Option<&IndexContents>) -> anyhow::Result<Vec<
         index,
         arena: &[],
         transition_net: None,
+        transition_report: None,
     }
     .encode()
 }
