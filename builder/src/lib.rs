@@ -15,4 +15,5 @@ pub mod pipeline;
 pub mod progress;
 pub mod query;
 pub mod render;
+pub mod rotations;
 pub mod transition;

@@ -20,6 +20,9 @@ pub struct BuildOptions {
     pub skip_bad: bool,
     /// Pose-search index parameters (`None`: no index, exact search only).
     pub index: Option<IndexOptions>,
+    /// Source-skeleton rotations in the blob: `Some(true)` required, `Some(false)` left
+    /// out, `None` kept when every source has them on one shared skeleton.
+    pub rotations: Option<bool>,
 }
 
 impl Default for BuildOptions {
@@ -29,6 +32,7 @@ impl Default for BuildOptions {
             graph: GraphOptions::default(),
             skip_bad: false,
             index: Some(IndexOptions::default()),
+            rotations: None,
         }
     }
 }
@@ -47,6 +51,10 @@ pub struct LoadedDatabase {
     pub bad: Vec<IngestError>,
     /// Non-motion files passed over, with the reason.
     pub skipped: Vec<(PathBuf, String)>,
+    /// Local rotations on the source skeleton, frame for frame with `positions`.
+    pub rotations: Option<crate::blob::SourceRotations>,
+    /// Why there are no rotations, when they were not turned off.
+    pub rotations_note: Option<String>,
 }
 
 impl LoadedDatabase {
@@ -64,6 +72,7 @@ impl LoadedDatabase {
             }
             start += len;
         }
+        let lens: Vec<usize> = self.sequences.iter().map(|s| s.1).collect();
         LoadedDatabase {
             fps: self.fps,
             joints: self.joints,
@@ -71,6 +80,11 @@ impl LoadedDatabase {
             sequences,
             bad: Vec::new(),
             skipped: Vec::new(),
+            rotations: self
+                .rotations
+                .as_ref()
+                .map(|r| crate::rotations::subset(r, &lens, &keep)),
+            rotations_note: self.rotations_note.clone(),
         }
     }
 
@@ -160,9 +174,13 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
     bar.finish_and_clear();
     let mut bad = scan.errors;
     let mut motions = Vec::with_capacity(scan.motions.len());
+    let mut sources = Vec::with_capacity(scan.motions.len());
     for m in &scan.motions {
         match canonical::to_canonical(m) {
-            Ok(c) => motions.push(c),
+            Ok(c) => {
+                motions.push(c);
+                sources.push(m);
+            }
             Err(e) => bad.push(e),
         }
     }
@@ -210,13 +228,23 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
     let joints = canonical::JOINTS.len();
     let mut positions = Vec::new();
     let mut sequences = Vec::new();
-    for m in motions {
+    let mut kept = Vec::new();
+    for (m, src) in motions.into_iter().zip(sources) {
         if m.frames() == 0 {
             continue;
         }
         sequences.push((take_name(&m), m.frames()));
         positions.extend_from_slice(&m.positions);
+        kept.push(src);
     }
+    let (rotations, rotations_note) = match opts.rotations {
+        Some(false) => (None, None),
+        ask => match crate::rotations::collect(&kept) {
+            Ok(r) => (Some(r), None),
+            Err(why) if ask == Some(true) => bail!("--rotations: {why}"),
+            Err(why) => (None, Some(why)),
+        },
+    };
     Ok(LoadedDatabase {
         fps,
         joints,
@@ -224,6 +252,8 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
         sequences,
         bad,
         skipped: scan.skipped,
+        rotations,
+        rotations_note,
     })
 }
 
@@ -310,6 +340,7 @@ pub fn build_from(db: LoadedDatabase, opts: &BuildOptions) -> anyhow::Result<Bui
         index: index.as_ref(),
         arena: &[],
         transition_net: None,
+        rotations: db.rotations.as_ref(),
     }
     .encode()?;
     timings.push(("encode", t.elapsed().as_secs_f64()));

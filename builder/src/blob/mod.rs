@@ -2,4 +2,6 @@
 
 mod write;
 
-pub use write::{quantize_poses, tiny_example, BlobContents, BlobWriter, IndexContents};
+pub use write::{
+    quantize_poses, tiny_example, BlobContents, BlobWriter, IndexContents, SourceRotations,
+};

@@ -194,6 +194,76 @@ pub struct BlobContents<'a> {
     pub arena: &'a [ArenaHint],
     /// The encoded int8 transition network section, when trained.
     pub transition_net: Option<&'a [u8]>,
+    /// Local rotations on the source skeleton, frame for frame with `positions`.
+    pub rotations: Option<&'a SourceRotations>,
+}
+
+/// The source skeleton and its per-frame local rotations, for the `rotations` and
+/// `source_skeleton` sections (layout in `mograph_runtime::blob::rotations`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SourceRotations {
+    /// Source joint names.
+    pub names: Vec<String>,
+    /// Source parents (root `None`, parents precede children).
+    pub parents: Vec<Option<usize>>,
+    /// Rest offsets from the parent, metres.
+    pub offsets: Vec<[f32; 3]>,
+    /// BVH channel codes per joint (0..=2 position, 3..=5 rotation), in file order.
+    pub channels: Vec<Vec<u8>>,
+    /// Metres per BVH file unit.
+    pub unit_m: f32,
+    /// Per canonical joint, the source joints whose midpoint it is.
+    pub canonical: Vec<(usize, usize)>,
+    /// Local rotations `[w, x, y, z]`, `frames * joints`, frame-major.
+    pub rotations: Vec<[f32; 4]>,
+    /// Root translation per frame, metres.
+    pub root: Vec<[f32; 3]>,
+}
+
+impl SourceRotations {
+    /// Source joints.
+    pub fn joints(&self) -> usize {
+        self.names.len()
+    }
+
+    /// The `source_skeleton` section.
+    pub fn skeleton_section(&self) -> Vec<u8> {
+        let s = self.joints();
+        let mut out = Vec::new();
+        out.extend_from_slice(&(s as u32).to_le_bytes());
+        out.extend_from_slice(&self.unit_m.to_le_bytes());
+        out.extend_from_slice(&(self.canonical.len() as u32).to_le_bytes());
+        out.extend_from_slice(&0u32.to_le_bytes());
+        for j in 0..s {
+            let p = self.parents[j].map(|p| p as u16).unwrap_or(NO_PARENT);
+            out.extend_from_slice(&p.to_le_bytes());
+            let ch = &self.channels[j];
+            out.push(ch.len() as u8);
+            out.push(0);
+            for i in 0..6 {
+                out.push(ch.get(i).copied().unwrap_or(0xff));
+            }
+            out.extend_from_slice(&[0, 0]);
+            for v in self.offsets[j] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        for &(a, b) in &self.canonical {
+            out.extend_from_slice(&(a as u16).to_le_bytes());
+            out.extend_from_slice(&(b as u16).to_le_bytes());
+        }
+        out.extend_from_slice(&string_table(&self.names));
+        out
+    }
+
+    /// The `rotations` section.
+    pub fn rotations_section(&self) -> Vec<u8> {
+        let mut out = f32s(&self.root.iter().flatten().copied().collect::<Vec<_>>());
+        for q in &self.rotations {
+            out.extend_from_slice(&mograph_runtime::blob::rotations::encode_quat(*q));
+        }
+        out
+    }
 }
 
 impl BlobContents<'_> {
@@ -247,6 +317,20 @@ impl BlobContents<'_> {
         w.section(K::PENALTY_CURVE, f32s(self.penalty_curve));
         if let Some(net) = self.transition_net {
             w.section(K::TRANSITION_NET, net.to_vec());
+        }
+        if let Some(r) = self.rotations {
+            anyhow::ensure!(
+                r.root.len() == frames && r.rotations.len() == frames * r.joints(),
+                "rotations cover {} frames, the positions {frames}",
+                r.root.len()
+            );
+            anyhow::ensure!(
+                r.canonical.len() == joints,
+                "canonical mapping has {} joints, the positions {joints}",
+                r.canonical.len()
+            );
+            w.section(K::ROTATIONS, r.rotations_section());
+            w.section(K::SOURCE_SKELETON, r.skeleton_section());
         }
         let (clusters, code_bits) = match self.index {
             Some(ix) => {
@@ -341,6 +425,7 @@ pub fn tiny_example() -> Vec<u8> {
         index: None,
         arena: &[],
         transition_net: None,
+        rotations: None,
     }
     .encode()
     .unwrap()

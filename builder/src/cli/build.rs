@@ -39,6 +39,13 @@ pub struct BuildArgs {
     /// Leave out the pose-search index (queries then use exact search).
     #[arg(long)]
     pub no_index: bool,
+    /// Require the source-skeleton rotations section (default: kept when every source
+    /// has rotation channels on one shared skeleton).
+    #[arg(long, conflicts_with = "no_rotations")]
+    pub rotations: bool,
+    /// Leave out the rotations section.
+    #[arg(long)]
+    pub no_rotations: bool,
 }
 
 impl BuildArgs {
@@ -58,6 +65,11 @@ impl BuildArgs {
                 code_bits: self.code_bits,
                 ..IndexOptions::default()
             }),
+            rotations: match (self.rotations, self.no_rotations) {
+                (true, _) => Some(true),
+                (_, true) => Some(false),
+                _ => None,
+            },
         }
     }
 }
@@ -102,6 +114,14 @@ pub fn print_report(r: &pipeline::BuildReport) {
         r.db.skipped.len(),
         r.db.bad.len()
     );
+    match (&r.db.rotations, &r.db.rotations_note) {
+        (Some(rot), _) => println!(
+            "rotations: {} source joints, 6 bytes per joint per frame",
+            rot.joints()
+        ),
+        (None, Some(why)) => println!("no rotations section: {why}"),
+        (None, None) => {}
+    }
     let g = &r.graph;
     let transition_edges = g
         .edge_kinds

@@ -409,6 +409,21 @@ pub fn parse(path: &Path, text: &str) -> Result<Motion, IngestError> {
         positions,
         rotations: Some(rotations),
         root_translation: Some(root_translation),
+        bvh: Some(super::BvhLayout {
+            channels: joints
+                .iter()
+                .map(|j| {
+                    j.channels
+                        .iter()
+                        .map(|c| match *c {
+                            Channel::Pos(a) => a as u8,
+                            Channel::Rot(a) => 3 + a as u8,
+                        })
+                        .collect()
+                })
+                .collect(),
+            unit_m: scale as f32,
+        }),
     })
 }
 

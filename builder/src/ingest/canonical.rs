@@ -213,6 +213,13 @@ pub fn family_of(skel: &Skeleton, hint: Option<Family>) -> Option<Family> {
         .find(|f| resolve(skel, *f).is_some())
 }
 
+/// For each canonical joint, the two source joints whose midpoint it is (the same joint
+/// twice for a plain pick), as [`to_canonical`] maps `m`.
+pub fn canonical_sources(m: &Motion) -> Option<Vec<(usize, usize)>> {
+    let family = family_of(&m.skeleton, Some(m.family))?;
+    resolve(&m.skeleton, family)
+}
+
 /// Map a motion onto the canonical 17 joints (global positions gathered from the source;
 /// rotations are dropped). Offsets are the mean bone vectors over all frames, in the
 /// global frame (a summary of bone lengths, not a rest pose).
@@ -267,6 +274,7 @@ pub fn to_canonical(m: &Motion) -> Result<Motion, IngestError> {
         positions,
         rotations: None,
         root_translation: None,
+        bvh: None,
     })
 }
 
@@ -347,6 +355,7 @@ mod tests {
             positions: vec![[0.0; 3]],
             rotations: None,
             root_translation: None,
+            bvh: None,
         };
         assert_eq!(
             to_canonical(&m).unwrap_err().kind,

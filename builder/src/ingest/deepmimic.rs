@@ -393,6 +393,7 @@ pub fn load(path: &Path, text: &str, opts: &LoadOptions) -> Result<Motion, Inges
         positions,
         rotations: Some(rotations),
         root_translation: Some(root_translation),
+        bvh: None,
     })
 }
 

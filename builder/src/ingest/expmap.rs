@@ -304,6 +304,7 @@ pub fn from_values(
         positions,
         rotations: Some(rotations),
         root_translation: Some(root_translation),
+        bvh: None,
     })
 }
 

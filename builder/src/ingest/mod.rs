@@ -78,6 +78,39 @@ pub struct Motion {
     pub rotations: Option<Vec<[f32; 4]>>,
     /// Root (joint 0) translation per frame in metres, when `rotations` is present.
     pub root_translation: Option<Vec<[f32; 3]>>,
+    /// For BVH sources: each joint's channel list and the file's unit, so the motion can
+    /// be written back as BVH with the source's channel order.
+    pub bvh: Option<BvhLayout>,
+}
+
+/// Channel codes of a BVH joint, in file order.
+pub mod channel {
+    /// `Xposition`, `Yposition`, `Zposition` are 0, 1, 2.
+    pub const X_POSITION: u8 = 0;
+    /// `Xrotation`, `Yrotation`, `Zrotation` are 3, 4, 5.
+    pub const X_ROTATION: u8 = 3;
+    /// BVH channel name of a code (`None` past 5).
+    pub fn name(c: u8) -> Option<&'static str> {
+        [
+            "Xposition",
+            "Yposition",
+            "Zposition",
+            "Xrotation",
+            "Yrotation",
+            "Zrotation",
+        ]
+        .get(c as usize)
+        .copied()
+    }
+}
+
+/// How a BVH source laid out its channels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhLayout {
+    /// Per joint, its channel codes (see [`channel`]) in file order.
+    pub channels: Vec<Vec<u8>>,
+    /// Metres per file unit.
+    pub unit_m: f32,
 }
 
 impl Motion {

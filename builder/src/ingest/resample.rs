@@ -87,6 +87,7 @@ pub fn resample_timed(m: &Motion, src_times: &[f64], fps: f32) -> Motion {
         positions,
         rotations,
         root_translation: root,
+        bvh: m.bvh.clone(),
     }
 }
 
@@ -118,6 +119,7 @@ mod tests {
             positions: (0..frames).map(|i| [i as f32, 0.0, 0.0]).collect(),
             rotations: None,
             root_translation: None,
+            bvh: None,
         }
     }
 

@@ -15,11 +15,13 @@
 
 mod header;
 mod le;
+pub mod rotations;
 mod validate;
 mod view;
 
 pub use header::{ArenaHint, Header, Section, SectionKind, MAX_SECTIONS};
 pub use le::{LeScalar, LeSlice};
+pub use rotations::{RotationsView, SourceSkeleton};
 pub use view::{nodes_for, Blob, EdgeRef, IndexView, SequenceRef, StrTab, MAX_JOINTS};
 
 /// First eight bytes of every blob.
@@ -39,7 +41,8 @@ pub const MAX_HEADER_LEN: usize = 4096;
 pub const SCHEMA: &str = "mgb1;joint_parents:u16;joint_names:strtab;sequence_names:strtab;\
 sequences:u32x4(first_frame,frames,first_node,nodes);root:f32x3;poses:i16x3(root-relative);\
 node_frames:u32;node_seq:u32;edge_offsets:u32;edge_targets:u32;edge_costs:f32;edge_kinds:u8;penalty_curve:f32;\
-cluster_centres:u32;cluster_offsets:u32;cluster_members:u32;cluster_codes:u64;itq_mean:f32;itq_proj:f32";
+cluster_centres:u32;cluster_offsets:u32;cluster_members:u32;cluster_codes:u64;itq_mean:f32;itq_proj:f32;\
+rotations?:f32x3(root)+smallest3_u48(local);source_skeleton?:u32x4+24B/joint+u16x2/canonical+strtab";
 
 /// FNV-1a of [`SCHEMA`], computed at compile time.
 pub const SCHEMA_HASH: u32 = fnv1a(SCHEMA.as_bytes());

@@ -4,6 +4,7 @@ use super::{
     edge_kind,
     header::{Header, SectionKind as K},
     le::LeSlice,
+    rotations::RotationsView,
     validate::{read_header, required, section},
     NO_PARENT,
 };
@@ -21,7 +22,7 @@ pub struct StrTab<'a> {
 }
 
 impl<'a> StrTab<'a> {
-    fn parse(bytes: &'a [u8], kind: K, count: usize) -> Result<Self, BlobError> {
+    pub(super) fn parse(bytes: &'a [u8], kind: K, count: usize) -> Result<Self, BlobError> {
         let bad = |index: usize, what| BlobError::Invalid {
             kind,
             index: index as u32,
@@ -137,6 +138,7 @@ pub struct Blob<'a> {
     edge_kinds: LeSlice<'a, u8>,
     penalty_curve: LeSlice<'a, f32>,
     index: Option<IndexView<'a>>,
+    rotations: Option<RotationsView<'a>>,
     bytes: &'a [u8],
 }
 
@@ -266,6 +268,7 @@ impl<'a> Blob<'a> {
                 .map(LeSlice::new)
                 .unwrap_or_else(LeSlice::empty),
             index: None,
+            rotations: RotationsView::open(bytes, h)?,
             header: header.clone(),
             bytes,
         };
@@ -733,6 +736,11 @@ impl<'a> Blob<'a> {
     /// The penalty-reduction curve of transition selection (may be empty).
     pub fn penalty_curve(&self) -> LeSlice<'a, f32> {
         self.penalty_curve
+    }
+
+    /// Local joint rotations of the source skeleton, when the blob has them.
+    pub fn rotations(&self) -> Option<&RotationsView<'a>> {
+        self.rotations.as_ref()
     }
 
     /// The pose-search index, when the blob has one.
