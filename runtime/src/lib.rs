@@ -34,6 +34,7 @@ pub mod blob;
 pub mod error;
 pub mod pose;
 pub mod restore;
+pub mod rotations;
 
 pub use blob::Blob;
 pub use error::BlobError;

@@ -1,0 +1,335 @@
+//! Skinning-ready output: local joint rotations of the source skeleton along a path.
+//!
+//! [`RotationRestoreJob`] takes the same [`PathPlan`] as [`RestoreJob`](crate::restore::RestoreJob)
+//! and writes, per output frame, every source joint's local rotation and the root's
+//! translation (metres, Y up), for blobs built with the `rotations` section:
+//!
+//! 1. Database clips give the rotations directly. Each segment gets the floor transform the
+//!    position restore gives it (computed the same way from the canonical poses): the
+//!    root's rotation is turned by its yaw and the root translation moved with it, so the
+//!    root's heading and position carry over every jump.
+//! 2. Across a jump, what is left of the rotation difference at the junction (per joint,
+//!    `target · first*`) decays to identity over the next `blend` frames, scaled by the
+//!    same smoothstep as the positions' offset (`q_out = (d)^fade · q`, a slerp from the
+//!    identity: one-sided, in the spirit of inertialization; default window 10 frames).
+//!    A short segment hands its residual on to the next junction, as for positions.
+//! 3. Retimed to the requested frame count: slerp in time (linear for the root).
+//! 4. Optional start and end rotations are met exactly (the end's root up to its heading,
+//!    like the end pose is met up to a floor transform), their differences fading in over
+//!    the first and last `blend` frames.
+//! 5. When the position restore's output is given, the root translation follows its root
+//!    joint, so both outputs place the character at the same spot.
+//!
+//! No smoothing is applied to the rotations: with no jump and the natural frame count,
+//! the output is the database's rotations (up to the 48-bit quantization).
+
+pub mod quat;
+
+use crate::arena::{Arena, ArenaPlan};
+use crate::blob::{Blob, RotationsView, MAX_JOINTS};
+use crate::error::Error;
+use crate::pose::{align, FloorTransform};
+use crate::restore::RestoreOptions;
+use crate::search::plan::PathPlan;
+use crate::search::pose_search::check_pose;
+use quat::Quat;
+
+/// Turns one path into `frames` frames of source-skeleton rotations and root translations.
+pub struct RotationRestoreJob<'b, 'q, 'o> {
+    /// The database (must have the `rotations` section).
+    pub blob: &'b Blob<'b>,
+    /// The path (from completion or prediction).
+    pub plan: &'q PathPlan,
+    /// The canonical start pose given to the position restore (places the first segment).
+    pub start: &'q [[f32; 3]],
+    /// Local rotations (source skeleton, root global) the motion must start with.
+    pub start_rotations: Option<&'q [Quat]>,
+    /// Local rotations it must end with (the root up to its heading).
+    pub end_rotations: Option<&'q [Quat]>,
+    /// The position restore's output for the same plan (`frames * joints`): when given,
+    /// the root translation follows its root joint.
+    pub positions: Option<&'q [[f32; 3]]>,
+    /// Options (`blend` is used; smoothing applies to positions only).
+    pub options: RestoreOptions,
+    /// `frames * source joints` local rotations, frame-major; `frames = out_root.len()`.
+    pub out_rotations: &'o mut [Quat],
+    /// Root translation per frame, metres (at least 2 frames).
+    pub out_root: &'o mut [[f32; 3]],
+}
+
+fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+#[inline]
+fn at(i: usize, j: usize, q: usize) -> usize {
+    i.saturating_mul(j).saturating_add(q)
+}
+
+fn check_rotations(r: &[Quat], joints: usize) -> Result<(), Error> {
+    if r.len() != joints {
+        return Err(Error::BadPose {
+            what: "rotation count differs from the source skeleton",
+        });
+    }
+    if r.iter()
+        .any(|q| q.iter().any(|v| !v.is_finite()) || quat::dot(*q, *q) < 1e-6)
+    {
+        return Err(Error::BadPose {
+            what: "rotation not finite or zero",
+        });
+    }
+    Ok(())
+}
+
+/// A database frame's rotations after a floor transform (only the root turns).
+fn frame_rotations(
+    rot: &RotationsView,
+    f: usize,
+    yaw: Quat,
+    out: &mut [Quat; MAX_JOINTS],
+) -> Result<(), Error> {
+    rot.frame(f, out).ok_or(Error::BadOption { what: "frame" })?;
+    if let Some(r) = out.get_mut(0) {
+        *r = quat::normalize(quat::mul(yaw, *r));
+    }
+    Ok(())
+}
+
+impl RotationRestoreJob<'_, '_, '_> {
+    fn rotations(&self) -> Result<&RotationsView<'_>, Error> {
+        self.blob.rotations().ok_or(Error::BadOption {
+            what: "blob has no rotations section (build with --rotations)",
+        })
+    }
+
+    /// Checks the inputs.
+    pub fn validate(&self) -> Result<(), Error> {
+        let rot = self.rotations()?;
+        let s = rot.joints();
+        check_pose(self.blob, self.start)?;
+        let frames = self.out_root.len();
+        let needed = frames.saturating_mul(s);
+        if frames < 2 || self.out_rotations.len() != needed {
+            return Err(Error::OutputTooSmall {
+                needed: needed.max(s.saturating_mul(2)),
+                given: self.out_rotations.len(),
+            });
+        }
+        if let Some(p) = self.positions {
+            if p.len() != frames.saturating_mul(self.blob.joints()) {
+                return Err(Error::BadOption {
+                    what: "positions must hold the same frames as the output",
+                });
+            }
+        }
+        for r in [self.start_rotations, self.end_rotations].into_iter().flatten() {
+            check_rotations(r, s)?;
+        }
+        if self.plan.count == 0 || self.plan.count as usize > self.plan.segments.len() {
+            return Err(Error::BadOption {
+                what: "path has no segments",
+            });
+        }
+        for seg in self.plan.segments() {
+            if seg.is_empty() || seg.last as usize >= self.blob.frames() {
+                return Err(Error::BadOption {
+                    what: "path segment outside the database",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Arena bytes a rotation restore of a path of `natural` frames needs.
+    pub fn arena_bytes(blob: &Blob, natural: usize) -> usize {
+        let s = blob.rotations().map_or(0, |r| r.joints());
+        let mut p = ArenaPlan::default();
+        p.take::<Quat>(natural.saturating_mul(s));
+        p.take::<[f32; 3]>(natural);
+        p.bytes()
+    }
+
+    /// Writes the rotations and root translations.
+    pub fn run(self, arena: &mut Arena) -> Result<(), Error> {
+        self.validate()?;
+        let blob = self.blob;
+        let rot = self.rotations()?;
+        let s = rot.joints();
+        let j = blob.joints();
+        let frames = self.out_root.len();
+        let natural = self.plan.frames() as usize;
+        let clip = arena.take::<Quat>(natural.saturating_mul(s))?;
+        let clip_root = arena.take::<[f32; 3]>(natural)?;
+        let blend = (self.options.blend as usize).max(1);
+
+        // 1 + 2: concatenate; floor transforms exactly as the position restore does.
+        let mut pose = [[0.0f32; 3]; MAX_JOINTS];
+        let mut next = [[0.0f32; 3]; MAX_JOINTS];
+        let mut next_rot = [quat::IDENTITY; MAX_JOINTS];
+        let mut qs = [quat::IDENTITY; MAX_JOINTS];
+        let mut k = 0usize;
+        for (i, seg) in self.plan.segments().iter().enumerate() {
+            blob.pose(seg.first as usize, &mut pose)
+                .ok_or(Error::BadOption { what: "frame" })?;
+            let first = pose.get(..j).unwrap_or(&[]);
+            let mut offset = [[0.0f32; 3]; MAX_JOINTS];
+            let mut d = [quat::IDENTITY; MAX_JOINTS];
+            let transform: FloorTransform;
+            if i == 0 {
+                transform = align(first, self.start);
+            } else {
+                let target = next.get(..j).unwrap_or(&[]);
+                transform = align(first, target);
+                for q in 0..j {
+                    let (Some(t), Some(f), Some(o)) =
+                        (target.get(q), first.get(q), offset.get_mut(q))
+                    else {
+                        continue;
+                    };
+                    let a = transform.apply(*f);
+                    *o = [t[0] - a[0], t[1] - a[1], t[2] - a[2]];
+                }
+            }
+            let yaw = quat::yaw(transform.yaw.angle());
+            if i != 0 {
+                frame_rotations(rot, seg.first as usize, yaw, &mut qs)?;
+                for ((dq, t), f) in d.iter_mut().zip(&next_rot).zip(&qs).take(s) {
+                    *dq = quat::delta(*t, *f);
+                }
+            }
+            for (m, f) in (seg.first..=seg.last).enumerate() {
+                let f = f as usize;
+                frame_rotations(rot, f, yaw, &mut qs)?;
+                let fade = if i == 0 {
+                    0.0
+                } else {
+                    1.0 - smoothstep(m as f32 / blend as f32)
+                };
+                for (q, (r, dq)) in qs.iter().zip(&d).take(s).enumerate() {
+                    if let Some(c) = clip.get_mut(at(k, s, q)) {
+                        *c = quat::normalize(quat::mul(quat::scale(*dq, fade), *r));
+                    }
+                }
+                let root = rot.root(f).ok_or(Error::BadOption { what: "frame" })?;
+                let a = transform.apply(root);
+                let o = offset.first().copied().unwrap_or([0.0; 3]);
+                if let Some(c) = clip_root.get_mut(k) {
+                    *c = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
+                }
+                k = k.saturating_add(1);
+            }
+            // Where the next segment starts: the frame this take would show next.
+            let after = (seg.last as usize).saturating_add(1);
+            let seq_ok = blob
+                .sequence_of_frame(seg.last)
+                .is_some_and(|sq| (after as u32) < sq.first_frame.saturating_add(sq.frames));
+            let src = if seq_ok { after } else { seg.last as usize };
+            blob.pose(src, &mut pose)
+                .ok_or(Error::BadOption { what: "frame" })?;
+            let fade = if i == 0 {
+                0.0
+            } else {
+                1.0 - smoothstep(seg.len() as f32 / blend as f32)
+            };
+            for q in 0..j {
+                if let (Some(n), Some(p), Some(o)) = (next.get_mut(q), pose.get(q), offset.get(q)) {
+                    let a = transform.apply(*p);
+                    *n = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
+                }
+            }
+            frame_rotations(rot, src, yaw, &mut qs)?;
+            for ((n, r), dq) in next_rot.iter_mut().zip(&qs).zip(&d).take(s) {
+                *n = quat::normalize(quat::mul(quat::scale(*dq, fade), *r));
+            }
+        }
+
+        // 3: retime (slerp in time).
+        let last_src = natural.saturating_sub(1);
+        let step = last_src as f32 / frames.saturating_sub(1).max(1) as f32;
+        for i in 0..frames {
+            let t = i as f32 * step;
+            let a = (libm::floorf(t) as usize).min(last_src);
+            let b = a.saturating_add(1).min(last_src);
+            let w = t - a as f32;
+            for q in 0..s {
+                let (Some(qa), Some(qb)) = (clip.get(at(a, s, q)), clip.get(at(b, s, q))) else {
+                    continue;
+                };
+                if let Some(o) = self.out_rotations.get_mut(at(i, s, q)) {
+                    *o = quat::slerp(*qa, *qb, w);
+                }
+            }
+            if let (Some(ra), Some(rb), Some(o)) =
+                (clip_root.get(a), clip_root.get(b), self.out_root.get_mut(i))
+            {
+                *o = [
+                    ra[0] + (rb[0] - ra[0]) * w,
+                    ra[1] + (rb[1] - ra[1]) * w,
+                    ra[2] + (rb[2] - ra[2]) * w,
+                ];
+            }
+        }
+
+        // 4: meet the start and end rotations.
+        let fade_len = blend.min(frames / 2).max(1);
+        let last = frames.saturating_sub(1);
+        let mut ds = [quat::IDENTITY; MAX_JOINTS];
+        let mut de = [quat::IDENTITY; MAX_JOINTS];
+        if let Some(st) = self.start_rotations {
+            let first = self.out_rotations.get(..s).unwrap_or(&[]);
+            for ((d, t), f) in ds.iter_mut().zip(st).zip(first) {
+                *d = quat::delta(*t, *f);
+            }
+        }
+        if let Some(en) = self.end_rotations {
+            let arrived = self
+                .out_rotations
+                .get(at(last, s, 0)..at(frames, s, 0))
+                .unwrap_or(&[]);
+            for (q, ((d, t), f)) in de.iter_mut().zip(en).zip(arrived).enumerate() {
+                let t = if q == 0 {
+                    // The end is met up to a floor transform: keep the arrived heading.
+                    let turn = quat::heading(*f) - quat::heading(*t);
+                    quat::normalize(quat::mul(quat::yaw(turn), *t))
+                } else {
+                    *t
+                };
+                *d = quat::delta(t, *f);
+            }
+        }
+        if self.start_rotations.is_some() || self.end_rotations.is_some() {
+            for i in 0..frames {
+                let ws = if self.start_rotations.is_some() {
+                    1.0 - smoothstep(i as f32 / fade_len as f32)
+                } else {
+                    0.0
+                };
+                let we = if self.end_rotations.is_some() {
+                    1.0 - smoothstep(last.saturating_sub(i) as f32 / fade_len as f32)
+                } else {
+                    0.0
+                };
+                let frame = self
+                    .out_rotations
+                    .get_mut(at(i, s, 0)..at(i.saturating_add(1), s, 0))
+                    .unwrap_or(&mut []);
+                for ((r, a), b) in frame.iter_mut().zip(&ds).zip(&de) {
+                    let moved = quat::mul(quat::scale(*a, ws), quat::mul(quat::scale(*b, we), *r));
+                    *r = quat::normalize(moved);
+                }
+            }
+        }
+
+        // 5: the root follows the position restore's root joint.
+        if let Some(p) = self.positions {
+            for (i, o) in self.out_root.iter_mut().enumerate() {
+                if let Some(r) = p.get(at(i, j, 0)) {
+                    *o = *r;
+                }
+            }
+        }
+        Ok(())
+    }
+}
