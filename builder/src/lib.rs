@@ -6,6 +6,7 @@
 
 pub mod atomic;
 pub mod blob;
+pub mod bvh_out;
 pub mod cli;
 pub mod graph;
 pub mod index;

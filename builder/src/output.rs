@@ -113,8 +113,7 @@ pub fn write(path: &Path, doc: &OutputJson) -> anyhow::Result<()> {
             s.into_bytes()
         }
         "bvh" => bail!(
-            "{}: BVH output needs joint rotations, which this graph does not carry yet; \
-             results are positions only: write .json or .csv",
+            "{}: BVH output is written by output::write_results (it needs the results' rotations)",
             path.display()
         ),
         _ => bail!(
@@ -123,4 +122,51 @@ pub fn write(path: &Path, doc: &OutputJson) -> anyhow::Result<()> {
         ),
     };
     crate::atomic::write(path, &bytes)
+}
+
+/// Writes `doc` like [`write`], or for `.bvh` one file per result on the blob's source
+/// skeleton: the best to `path`, result `r` (1-based, r > 1) to `STEM-r.bvh` beside it.
+/// Returns the files written.
+pub fn write_results(
+    path: &Path,
+    blob: &Blob,
+    doc: &OutputJson,
+    motions: &[Motion],
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ext != "bvh" {
+        write(path, doc)?;
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let Some(rot) = blob.rotations() else {
+        bail!(
+            "{}: BVH output needs joint rotations, and this graph has none (rebuild it with \
+             `mograph build --rotations` from sources that share one skeleton), or write .json or .csv",
+            path.display()
+        );
+    };
+    let sk = crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton());
+    let mut written = Vec::new();
+    for (r, m) in motions.iter().enumerate() {
+        let (Some(q), Some(root)) = (&m.rotations, &m.root) else {
+            bail!("result {} has no rotations", r + 1);
+        };
+        let text = crate::bvh_out::write_bvh(&sk, blob.fps(), q, root);
+        let p = if r == 0 {
+            path.to_path_buf()
+        } else {
+            let stem = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("result");
+            path.with_file_name(format!("{stem}-{}.bvh", r + 1))
+        };
+        crate::atomic::write(&p, text.as_bytes())?;
+        written.push(p);
+    }
+    Ok(written)
 }

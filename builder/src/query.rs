@@ -5,6 +5,7 @@
 use crate::ingest::{self, canonical, LoadOptions};
 use anyhow::{anyhow, bail, Context};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PredictionJob, PredictionOptions,
 };
@@ -74,6 +75,30 @@ pub struct Motion {
     pub plan: PathPlan,
     /// `frames * joints` positions.
     pub frames: Vec<[f32; 3]>,
+    /// `frames * source joints` local rotations `[w, x, y, z]`, when the blob has them.
+    pub rotations: Option<Vec<[f32; 4]>>,
+    /// Root translation per frame (metres), with `rotations`.
+    pub root: Option<Vec<[f32; 3]>>,
+}
+
+/// Local rotations of frame `r.frame` of a file on the blob's source skeleton (at the
+/// blob's rate), or `None` when the blob has no rotations or the file another skeleton.
+pub fn load_rotations(blob: &Blob, r: &FrameRef) -> Option<Vec<[f32; 4]>> {
+    let rot = blob.rotations()?;
+    let sk = rot.skeleton();
+    let m = ingest::load_file(
+        &r.path,
+        &LoadOptions {
+            fps: Some(blob.fps()),
+            ..Default::default()
+        },
+    )
+    .ok()?;
+    let n = sk.joints();
+    let same =
+        m.skeleton.len() == n && (0..n).all(|j| sk.name(j) == Some(m.skeleton.names[j].as_str()));
+    let q = m.rotations?;
+    (same && (r.frame + 1) * n <= q.len()).then(|| q[r.frame * n..(r.frame + 1) * n].to_vec())
 }
 
 fn runtime_err(e: mograph_runtime::Error) -> anyhow::Error {
@@ -89,7 +114,23 @@ pub fn restore_all(
     frames: usize,
     options: RestoreOptions,
 ) -> anyhow::Result<Vec<Motion>> {
+    restore_all_with(blob, plans, start, end, frames, options, None, None)
+}
+
+/// [`restore_all`], also meeting start and end rotations when given (blobs with rotations).
+#[allow(clippy::too_many_arguments)]
+pub fn restore_all_with(
+    blob: &Blob,
+    plans: &[PathPlan],
+    start: &[[f32; 3]],
+    end: Option<&[[f32; 3]]>,
+    frames: usize,
+    options: RestoreOptions,
+    start_rotations: Option<&[[f32; 4]]>,
+    end_rotations: Option<&[[f32; 4]]>,
+) -> anyhow::Result<Vec<Motion>> {
     let j = blob.joints();
+    let src_joints = blob.rotations().map(|r| r.joints());
     let longest = plans.iter().map(|p| p.frames() as usize).max().unwrap_or(0);
     let mut arena = vec![0u8; RestoreJob::arena_bytes(blob, longest, frames)];
     plans
@@ -106,9 +147,34 @@ pub fn restore_all(
             }
             .run(&mut Arena::new(&mut arena))
             .map_err(runtime_err)?;
+            let (rotations, root) = match src_joints {
+                Some(s) => {
+                    let mut rot = vec![[0.0f32; 4]; frames * s];
+                    let mut root = vec![[0.0f32; 3]; frames];
+                    let mut arena =
+                        vec![0u8; RotationRestoreJob::arena_bytes(blob, plan.frames() as usize)];
+                    RotationRestoreJob {
+                        blob,
+                        plan,
+                        start,
+                        start_rotations,
+                        end_rotations,
+                        positions: Some(&out),
+                        options,
+                        out_rotations: &mut rot,
+                        out_root: &mut root,
+                    }
+                    .run(&mut Arena::new(&mut arena))
+                    .map_err(runtime_err)?;
+                    (Some(rot), Some(root))
+                }
+                None => (None, None),
+            };
             Ok(Motion {
                 plan: *plan,
                 frames: out,
+                rotations,
+                root,
             })
         })
         .collect()
@@ -124,6 +190,22 @@ pub fn complete(
     options: CompletionOptions,
     restore: RestoreOptions,
 ) -> anyhow::Result<Vec<Motion>> {
+    complete_with(blob, start, end, frames, k, options, restore, None, None)
+}
+
+/// [`complete`], also meeting start and end rotations when given.
+#[allow(clippy::too_many_arguments)]
+pub fn complete_with(
+    blob: &Blob,
+    start: &[[f32; 3]],
+    end: &[[f32; 3]],
+    frames: u32,
+    k: usize,
+    options: CompletionOptions,
+    restore: RestoreOptions,
+    start_rotations: Option<&[[f32; 4]]>,
+    end_rotations: Option<&[[f32; 4]]>,
+) -> anyhow::Result<Vec<Motion>> {
     let mut arena = vec![0u8; CompletionJob::arena_bytes(blob, &options)];
     let mut plans = vec![PathPlan::default(); k];
     let n = CompletionJob {
@@ -137,13 +219,15 @@ pub fn complete(
     .run(&mut Arena::new(&mut arena))
     .map_err(runtime_err)
     .context("completion")?;
-    restore_all(
+    restore_all_with(
         blob,
         &plans[..n],
         start,
         Some(end),
         frames as usize,
         restore,
+        start_rotations,
+        end_rotations,
     )
 }
 

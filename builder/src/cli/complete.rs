@@ -36,7 +36,7 @@ pub struct CompleteArgs {
     /// Exact pose search for the start and end candidates.
     #[arg(long)]
     pub exact: bool,
-    /// Output file (.json or .csv).
+    /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
 }
@@ -68,7 +68,10 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         },
         ..Default::default()
     };
-    let motions = query::complete(
+    // Rotations of the query poses, when their files are on the blob's source skeleton.
+    let start_rot = query::load_rotations(&blob, &a.from);
+    let end_rot = query::load_rotations(&blob, &a.to);
+    let motions = query::complete_with(
         &blob,
         &start,
         &end,
@@ -76,6 +79,8 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         a.k,
         options,
         RestoreOptions::default(),
+        start_rot.as_deref(),
+        end_rot.as_deref(),
     )?;
     if motions.is_empty() {
         anyhow::bail!(
@@ -105,7 +110,8 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         },
         &motions,
     );
-    output::write(&a.out, &doc)?;
-    println!("wrote {}", a.out.display());
+    for p in output::write_results(&a.out, &blob, &doc, &motions)? {
+        println!("wrote {}", p.display());
+    }
     Ok(())
 }

@@ -34,7 +34,7 @@ pub struct PredictArgs {
     /// Exact pose search for the start candidates.
     #[arg(long)]
     pub exact: bool,
-    /// Output file (.json or .csv).
+    /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
 }
@@ -89,7 +89,8 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         },
         &motions,
     );
-    output::write(&a.out, &doc)?;
-    println!("wrote {}", a.out.display());
+    for p in output::write_results(&a.out, &blob, &doc, &motions)? {
+        println!("wrote {}", p.display());
+    }
     Ok(())
 }

@@ -90,7 +90,8 @@ fn frame_rotations(
     yaw: Quat,
     out: &mut [Quat; MAX_JOINTS],
 ) -> Result<(), Error> {
-    rot.frame(f, out).ok_or(Error::BadOption { what: "frame" })?;
+    rot.frame(f, out)
+        .ok_or(Error::BadOption { what: "frame" })?;
     if let Some(r) = out.get_mut(0) {
         *r = quat::normalize(quat::mul(yaw, *r));
     }
@@ -124,7 +125,10 @@ impl RotationRestoreJob<'_, '_, '_> {
                 });
             }
         }
-        for r in [self.start_rotations, self.end_rotations].into_iter().flatten() {
+        for r in [self.start_rotations, self.end_rotations]
+            .into_iter()
+            .flatten()
+        {
             check_rotations(r, s)?;
         }
         if self.plan.count == 0 || self.plan.count as usize > self.plan.segments.len() {
