@@ -159,7 +159,9 @@ pub fn restore_all_with(
                         start,
                         start_rotations,
                         end_rotations,
-                        positions: Some(&out),
+                        // The root comes from the database clips with the same floor
+                        // transforms; unsmoothed, so it stays in step with the limbs.
+                        positions: None,
                         options,
                         out_rotations: &mut rot,
                         out_root: &mut root,

@@ -20,6 +20,20 @@ fn exercise(blob: &Blob) {
     for j in 0..blob.joints() + 2 {
         let _ = (blob.joint_name(j), blob.parent(j));
     }
+    if let Some(r) = blob.rotations() {
+        let sk = r.skeleton();
+        for j in 0..r.joints() + 2 {
+            let _ = (sk.name(j), sk.parent(j), sk.offset(j), sk.channel_count(j));
+            for i in 0..8 {
+                let _ = sk.channel(j, i);
+            }
+            let _ = sk.canonical_source(j);
+        }
+        let mut q = [[0.0f32; 4]; 64];
+        for f in 0..blob.frames() + 2 {
+            let _ = (r.root(f), r.frame(f, &mut q), r.rotation(f, 0));
+        }
+    }
 }
 
 fn split(bytes: &[u8]) -> (Header, usize) {
@@ -46,7 +60,57 @@ fn reassemble(bytes: &[u8], mut header: Header, payload_start: usize) -> Option<
 #[test]
 fn valid_blob_opens() {
     let b = tiny_example();
-    exercise(&Blob::open(&b).unwrap());
+    let blob = Blob::open(&b).unwrap();
+    assert!(blob.rotations().is_some());
+    exercise(&blob);
+}
+
+/// Edits inside the rotation sections (checksums fixed up) are errors or valid views.
+#[test]
+fn corrupt_rotation_sections_are_errors() {
+    use mograph_runtime::blob::SectionKind;
+    let bytes = tiny_example();
+    let (h, start) = split(&bytes);
+    let skel = *h
+        .sections
+        .iter()
+        .find(|s| s.kind == SectionKind::SOURCE_SKELETON)
+        .unwrap();
+    let rot = *h
+        .sections
+        .iter()
+        .find(|s| s.kind == SectionKind::ROTATIONS)
+        .unwrap();
+    let mut rejected = 0;
+    // Every byte of the skeleton section set to a few hostile values.
+    for at in 0..skel.len as usize {
+        for v in [0xffu8, 0x00, 0x7f, 0x40] {
+            let mut b = bytes.clone();
+            b[skel.offset as usize + at] = v;
+            let fixed = reassemble(&b, h.clone(), start).unwrap();
+            match Blob::open(&fixed) {
+                Ok(blob) => exercise(&blob),
+                Err(_) => rejected += 1,
+            }
+        }
+    }
+    assert!(rejected > 50, "only {rejected} edits rejected");
+    // A root translation that is not finite.
+    let mut b = bytes.clone();
+    b[rot.offset as usize..rot.offset as usize + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    assert!(Blob::open(&reassemble(&b, h.clone(), start).unwrap()).is_err());
+    // Sections cut short, or only one of the two present.
+    for (kind, delta) in [
+        (SectionKind::ROTATIONS, 6u32),
+        (SectionKind::SOURCE_SKELETON, 1),
+    ] {
+        let mut h2 = h.clone();
+        h2.sections.iter_mut().find(|s| s.kind == kind).unwrap().len -= delta;
+        assert!(Blob::open(&reassemble(&bytes, h2, start).unwrap()).is_err());
+        let mut h3 = h.clone();
+        h3.sections.retain(|s| s.kind != kind);
+        assert!(Blob::open(&reassemble(&bytes, h3, start).unwrap()).is_err());
+    }
 }
 
 proptest! {

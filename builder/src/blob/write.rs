@@ -405,6 +405,23 @@ pub fn tiny_example() -> Vec<u8> {
         }
         offsets.push(targets.len() as u32);
     }
+    // Source rotations on the same 3-joint figure: a slow turn per joint.
+    let frames: usize = lens.iter().sum();
+    let rotations = SourceRotations {
+        names: names.clone(),
+        parents: parents.to_vec(),
+        offsets: vec![[0.0; 3], [0.1, -0.4, 0.0], [0.0, 0.6, -0.05]],
+        channels: vec![vec![0, 1, 2, 5, 4, 3], vec![5, 4, 3], vec![5, 4, 3]],
+        unit_m: 0.01,
+        canonical: vec![(0, 0), (1, 1), (2, 2)],
+        rotations: (0..frames * 3)
+            .map(|i| {
+                let a = i as f32 * 0.01;
+                [a.cos(), 0.0, a.sin(), 0.0]
+            })
+            .collect(),
+        root: (0..frames).map(|f| positions[f * 3]).collect(),
+    };
     BlobContents {
         fps: 30.0,
         joint_names: &names,
@@ -425,7 +442,7 @@ pub fn tiny_example() -> Vec<u8> {
         index: None,
         arena: &[],
         transition_net: None,
-        rotations: None,
+        rotations: Some(&rotations),
     }
     .encode()
     .unwrap()
@@ -474,6 +491,23 @@ mod tests {
         assert!((p[1][0] - (t + 0.1)).abs() <= step);
         assert!((p[2][1] - (1.5 + 0.01 * t.sin())).abs() <= step);
         assert!(blob.pose(75, &mut p).is_none());
+        let rot = blob.rotations().unwrap();
+        assert_eq!(rot.joints(), 3);
+        assert_eq!(rot.skeleton().name(1), Some("Knee"));
+        assert_eq!(rot.skeleton().parent(2), Some(0));
+        assert_eq!(rot.skeleton().channel(0, 3), Some(5));
+        assert_eq!(rot.skeleton().canonical_source(2), Some((2, 2)));
+        assert_eq!(rot.root(50).unwrap(), p_root(50));
+        let q = rot.rotation(50, 1).unwrap();
+        let a = (50 * 3 + 1) as f32 * 0.01;
+        assert!((q[0] - a.cos()).abs() < 1e-4 && (q[2] - a.sin()).abs() < 1e-4);
+        assert!(rot.rotation(75, 0).is_none() && rot.rotation(0, 3).is_none());
+    }
+
+    fn p_root(f: usize) -> [f32; 3] {
+        let (s, k) = if f < 45 { (0, f) } else { (1, f - 45) };
+        let t = k as f32 * 0.05 + s as f32;
+        [t, 0.9, 0.1 * s as f32]
     }
 
     #[test]
