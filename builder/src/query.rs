@@ -157,6 +157,7 @@ pub fn restore_all_with(
                         blob,
                         plan,
                         start,
+                        end,
                         start_rotations,
                         end_rotations,
                         // The root comes from the database clips with the same floor

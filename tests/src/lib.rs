@@ -52,3 +52,24 @@ pub fn held_out_take() -> (Vec<[f32; 3]>, usize) {
 pub fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
+
+/// The bundled takes of CMU subject 131 (one shared skeleton, so the blob carries the
+/// rotations section).
+pub const SUBJECT_131: [&str; 3] = ["131_01.bvh", "131_02.bvh", "131_03.bvh"];
+
+/// A blob with rotations built at 30 fps from [`SUBJECT_131`], without the pose-search
+/// index (queries use exact search); built once per test binary.
+pub fn graph_with_rotations() -> Vec<u8> {
+    static BLOB: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BLOB.get_or_init(|| {
+        let inputs: Vec<PathBuf> = SUBJECT_131.iter().map(|f| bundled().join(f)).collect();
+        let opts = BuildOptions {
+            fps: Some(30.0),
+            index: None,
+            rotations: Some(true),
+            ..Default::default()
+        };
+        pipeline::build(&inputs, &opts).expect("build").blob
+    })
+    .clone()
+}

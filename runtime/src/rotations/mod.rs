@@ -14,9 +14,10 @@
 //!    identity: one-sided, in the spirit of inertialization; default window 10 frames).
 //!    A short segment hands its residual on to the next junction, as for positions.
 //! 3. Retimed to the requested frame count: slerp in time (linear for the root).
-//! 4. Optional start and end rotations are met exactly (the end's root up to its heading,
-//!    like the end pose is met up to a floor transform), their differences fading in over
-//!    the first and last `blend` frames.
+//! 4. The root translation meets the start pose's root joint, and the end pose's up to
+//!    the floor transform the position restore uses; optional start and end rotations are
+//!    met exactly (the end's root up to its heading). Each difference fades in over the
+//!    first or last `blend` frames.
 //! 5. When the position restore's output is given, the root translation follows its root
 //!    joint, so both outputs place the character at the same spot.
 //!
@@ -40,8 +41,12 @@ pub struct RotationRestoreJob<'b, 'q, 'o> {
     pub blob: &'b Blob<'b>,
     /// The path (from completion or prediction).
     pub plan: &'q PathPlan,
-    /// The canonical start pose given to the position restore (places the first segment).
+    /// The canonical start pose given to the position restore (places the first segment;
+    /// the root translation meets its root joint).
     pub start: &'q [[f32; 3]],
+    /// The canonical end pose given to the position restore, if any: the root translation
+    /// meets its root joint up to the same floor transform.
+    pub end: Option<&'q [[f32; 3]]>,
     /// Local rotations (source skeleton, root global) the motion must start with.
     pub start_rotations: Option<&'q [Quat]>,
     /// Local rotations it must end with (the root up to its heading).
@@ -110,6 +115,9 @@ impl RotationRestoreJob<'_, '_, '_> {
         let rot = self.rotations()?;
         let s = rot.joints();
         check_pose(self.blob, self.start)?;
+        if let Some(e) = self.end {
+            check_pose(self.blob, e)?;
+        }
         let frames = self.out_root.len();
         let needed = frames.saturating_mul(s);
         if frames < 2 || self.out_rotations.len() != needed {
@@ -173,6 +181,7 @@ impl RotationRestoreJob<'_, '_, '_> {
         let mut next = [[0.0f32; 3]; MAX_JOINTS];
         let mut next_rot = [quat::IDENTITY; MAX_JOINTS];
         let mut qs = [quat::IDENTITY; MAX_JOINTS];
+        let mut arrived = [[0.0f32; 3]; MAX_JOINTS];
         let mut k = 0usize;
         for (i, seg) in self.plan.segments().iter().enumerate() {
             blob.pose(seg.first as usize, &mut pose)
@@ -223,6 +232,26 @@ impl RotationRestoreJob<'_, '_, '_> {
                     *c = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
                 }
                 k = k.saturating_add(1);
+            }
+            // The last frame shown, as the position restore has it before smoothing.
+            blob.pose(seg.last as usize, &mut pose)
+                .ok_or(Error::BadOption { what: "frame" })?;
+            let fade_last = if i == 0 {
+                0.0
+            } else {
+                1.0 - smoothstep(seg.len().saturating_sub(1) as f32 / blend as f32)
+            };
+            for q in 0..j {
+                if let (Some(n), Some(p), Some(o)) =
+                    (arrived.get_mut(q), pose.get(q), offset.get(q))
+                {
+                    let a = transform.apply(*p);
+                    *n = [
+                        a[0] + o[0] * fade_last,
+                        a[1] + o[1] * fade_last,
+                        a[2] + o[2] * fade_last,
+                    ];
+                }
             }
             // Where the next segment starts: the frame this take would show next.
             let after = (seg.last as usize).saturating_add(1);
@@ -276,9 +305,39 @@ impl RotationRestoreJob<'_, '_, '_> {
             }
         }
 
-        // 4: meet the start and end rotations.
+        // 4: meet the start and end: the root translation as the position restore meets
+        // the poses' root joint, the rotations when given.
         let fade_len = blend.min(frames / 2).max(1);
         let last = frames.saturating_sub(1);
+        let root0 = self.out_root.first().copied().unwrap_or([0.0; 3]);
+        let s0 = self.start.first().copied().unwrap_or(root0);
+        let start_shift = [s0[0] - root0[0], s0[1] - root0[1], s0[2] - root0[2]];
+        let mut end_shift = [0.0f32; 3];
+        // The floor transform that places the end pose where the motion arrives.
+        let mut end_turn: Option<Quat> = None;
+        if let Some(e) = self.end {
+            let got = arrived.get(..j).unwrap_or(&[]);
+            let t = align(e, got);
+            end_turn = Some(quat::yaw(t.yaw.angle()));
+            let placed = t.apply(e.first().copied().unwrap_or([0.0; 3]));
+            let at_end = got.first().copied().unwrap_or(placed);
+            end_shift = [
+                placed[0] - at_end[0],
+                placed[1] - at_end[1],
+                placed[2] - at_end[2],
+            ];
+        }
+        for (i, r) in self.out_root.iter_mut().enumerate() {
+            let ws = 1.0 - smoothstep(i as f32 / fade_len as f32);
+            let we = if self.end.is_some() {
+                1.0 - smoothstep(last.saturating_sub(i) as f32 / fade_len as f32)
+            } else {
+                0.0
+            };
+            for ((v, a), b) in r.iter_mut().zip(start_shift).zip(end_shift) {
+                *v += a * ws + b * we;
+            }
+        }
         let mut ds = [quat::IDENTITY; MAX_JOINTS];
         let mut de = [quat::IDENTITY; MAX_JOINTS];
         if let Some(st) = self.start_rotations {
@@ -294,9 +353,11 @@ impl RotationRestoreJob<'_, '_, '_> {
                 .unwrap_or(&[]);
             for (q, ((d, t), f)) in de.iter_mut().zip(en).zip(arrived).enumerate() {
                 let t = if q == 0 {
-                    // The end is met up to a floor transform: keep the arrived heading.
-                    let turn = quat::heading(*f) - quat::heading(*t);
-                    quat::normalize(quat::mul(quat::yaw(turn), *t))
+                    // The end is met up to a floor transform: the one that places the end
+                    // pose (without an end pose, the one that keeps the arrived heading).
+                    let turn = end_turn
+                        .unwrap_or_else(|| quat::yaw(quat::heading(*f) - quat::heading(*t)));
+                    quat::normalize(quat::mul(turn, *t))
                 } else {
                     *t
                 };

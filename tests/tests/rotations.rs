@@ -1,0 +1,327 @@
+//! Skinning-ready output on real data (CMU subject 131, bundled): the BVH round trip, the
+//! angular velocity across jumps, and forward kinematics of the rotations against the
+//! returned positions.
+
+use mograph::bvh_out::{write_bvh, BvhSkeleton};
+use mograph::ingest::skeleton::{fk_frame, quat_to_mat, Mat3};
+use mograph::ingest::{self, LoadOptions};
+use mograph::query;
+use mograph_runtime::blob::rotations::MAX_ANGLE_ERROR;
+use mograph_runtime::blob::{RotationsView, SequenceRef};
+use mograph_runtime::restore::RestoreOptions;
+use mograph_runtime::search::{CompletionOptions, SearchMode, Segment};
+use mograph_runtime::Blob;
+use mograph_tests::{bundled, dist, graph_with_rotations};
+use std::path::Path;
+
+/// Rotation angle between two unit quaternions (from the chord: exact for small angles).
+fn qangle(a: [f32; 4], b: [f32; 4]) -> f64 {
+    let chord = |s: f64| {
+        a.iter()
+            .zip(&b)
+            .map(|(x, y)| (*x as f64 - s * *y as f64).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    4.0 * (chord(1.0).min(chord(-1.0)) / 2.0).min(1.0).asin()
+}
+
+fn seq_named(blob: &Blob, file: &str) -> SequenceRef {
+    (0..blob.sequence_count())
+        .map(|s| blob.sequence(s).unwrap())
+        .find(|s| {
+            blob.sequence_name(s.index as usize)
+                .unwrap()
+                .ends_with(file)
+        })
+        .unwrap()
+}
+
+fn pose(blob: &Blob, f: u32) -> Vec<[f32; 3]> {
+    let mut p = vec![[0.0f32; 3]; blob.joints()];
+    blob.pose(f as usize, &mut p).unwrap();
+    p
+}
+
+fn exact() -> CompletionOptions {
+    CompletionOptions {
+        search: SearchMode::Exact,
+        ..Default::default()
+    }
+}
+
+/// Canonical joint positions from forward kinematics of one frame of source rotations.
+fn fk_canonical(blob: &Blob, rot: &RotationsView, q: &[[f32; 4]], root: [f32; 3]) -> Vec<[f32; 3]> {
+    let sk = rot.skeleton();
+    let n = sk.joints();
+    let parents: Vec<Option<usize>> = (0..n).map(|j| sk.parent(j)).collect();
+    let local: Vec<Mat3> = q
+        .iter()
+        .map(|q| quat_to_mat([q[0] as f64, q[1] as f64, q[2] as f64, q[3] as f64]))
+        .collect();
+    let trans: Vec<[f64; 3]> = (0..n)
+        .map(|j| {
+            let t = if j == 0 { root } else { sk.offset(j).unwrap() };
+            [t[0] as f64, t[1] as f64, t[2] as f64]
+        })
+        .collect();
+    let (mut globals, mut pos) = (Vec::new(), Vec::new());
+    fk_frame(&parents, &local, &trans, &mut globals, &mut pos);
+    (0..blob.joints())
+        .map(|c| {
+            let (a, b) = sk.canonical_source(c).unwrap();
+            let (p, r) = (pos[a], pos[b]);
+            [
+                (p[0] + r[0]) / 2.0,
+                (p[1] + r[1]) / 2.0,
+                (p[2] + r[2]) / 2.0,
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob.rotations().expect("rotations section");
+    let seq = seq_named(&blob, "131_01.bvh");
+    let (a, b) = (seq.first_frame + 100, seq.first_frame + 190);
+    let motions = query::complete(
+        &blob,
+        &pose(&blob, a),
+        &pose(&blob, b),
+        91,
+        5,
+        exact(),
+        RestoreOptions::default(),
+    )
+    .unwrap();
+    let m = motions
+        .iter()
+        .find(|m| m.plan.segments() == [Segment { first: a, last: b }])
+        .expect("a result that plays frames 100..=190 of 131_01 with no jump");
+    let text = write_bvh(
+        &BvhSkeleton::from_blob(rot.skeleton()),
+        blob.fps(),
+        m.rotations.as_ref().unwrap(),
+        m.root.as_ref().unwrap(),
+    );
+    let back = ingest::bvh::parse(Path::new("round_trip.bvh"), &text).expect("our parser reads it");
+    let orig = ingest::load_file(
+        &bundled().join("131_01.bvh"),
+        &LoadOptions {
+            fps: Some(30.0),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(back.skeleton.names, orig.skeleton.names);
+    assert_eq!(back.skeleton.parents, orig.skeleton.parents);
+    assert_eq!(
+        back.bvh.as_ref().unwrap().channels,
+        orig.bvh.as_ref().unwrap().channels
+    );
+    for (x, y) in back.skeleton.offsets.iter().zip(&orig.skeleton.offsets) {
+        assert!(dist(*x, *y) < 1e-5);
+    }
+    assert_eq!(back.frames(), 91);
+    let n = orig.skeleton.len();
+    let (br, or) = (
+        back.rotations.clone().unwrap(),
+        orig.rotations.clone().unwrap(),
+    );
+    let (bt, ot) = (
+        back.root_translation.clone().unwrap(),
+        orig.root_translation.clone().unwrap(),
+    );
+    let (mut worst_angle, mut worst_root, mut worst_pos) = (0.0f64, 0.0f32, 0.0f32);
+    for f in 0..91 {
+        for j in 0..n {
+            worst_angle = worst_angle.max(qangle(br[f * n + j], or[(100 + f) * n + j]));
+        }
+        worst_root = worst_root.max(dist(bt[f], ot[100 + f]));
+        for j in 0..n {
+            worst_pos = worst_pos.max(dist(back.frame(f)[j], orig.frame(100 + f)[j]));
+        }
+    }
+    eprintln!(
+        "round trip: worst joint angle {worst_angle:.3e} rad (bound {MAX_ANGLE_ERROR:.2e}), \
+         root {worst_root:.2e} m, joint position {:.3} mm",
+        worst_pos * 1e3
+    );
+    // The 48-bit bound, plus 2e-6 rad for f32 arithmetic and 6-decimal degrees in the text.
+    assert!(
+        worst_angle <= MAX_ANGLE_ERROR as f64 + 2e-6,
+        "{worst_angle}"
+    );
+    assert!(worst_root < 1e-4, "{worst_root}");
+    assert!(worst_pos < 1e-3, "{worst_pos}");
+}
+
+/// Completions between the three takes, with their results (most take jumps).
+fn jumping_results(blob: &Blob, restore: RestoreOptions) -> Vec<query::Motion> {
+    let s1 = seq_named(blob, "131_01.bvh");
+    let s2 = seq_named(blob, "131_02.bvh");
+    let s3 = seq_named(blob, "131_03.bvh");
+    let pairs = [
+        (s1.first_frame + 60, s3.first_frame + 200),
+        (s3.first_frame + 40, s2.first_frame + 250),
+        (s2.first_frame + 100, s1.first_frame + 200),
+        (s1.first_frame + 150, s2.first_frame + 60),
+    ];
+    let mut out = Vec::new();
+    for (a, b) in pairs {
+        // The query poses are database frames, so their rotations are given too.
+        let rot = blob.rotations().unwrap();
+        let mut qa = vec![[0.0f32; 4]; rot.joints()];
+        let mut qb = qa.clone();
+        rot.frame(a as usize, &mut qa).unwrap();
+        rot.frame(b as usize, &mut qb).unwrap();
+        out.extend(
+            query::complete_with(
+                blob,
+                &pose(blob, a),
+                &pose(blob, b),
+                121,
+                5,
+                exact(),
+                restore,
+                Some(&qa),
+                Some(&qb),
+            )
+            .unwrap(),
+        );
+    }
+    out
+}
+
+/// In the frames around every jump (from 3 before the junction to 3 past the 10-frame
+/// blend), no joint turns faster than the 99.9th percentile of all joints' angular speeds
+/// between consecutive database frames; against each joint's own 99.9th percentile the
+/// bound is 1.2x, the most the retiming may speed a clip up.
+#[test]
+fn angular_velocity_across_jumps_stays_within_the_data() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob.rotations().unwrap();
+    let n = rot.joints();
+    let fps = blob.fps() as f64;
+    // The data's per-joint angular speeds (rad/s) between consecutive frames of a take.
+    let mut speeds: Vec<Vec<f64>> = vec![Vec::new(); n];
+    for s in 0..blob.sequence_count() {
+        let seq = blob.sequence(s).unwrap();
+        for f in seq.first_frame..seq.first_frame + seq.frames - 1 {
+            for (j, v) in speeds.iter_mut().enumerate() {
+                let (p, q) = (rot.rotation(f as usize, j), rot.rotation(f as usize + 1, j));
+                v.push(qangle(p.unwrap(), q.unwrap()) * fps);
+            }
+        }
+    }
+    let mut all: Vec<f64> = speeds.iter().flatten().copied().collect();
+    all.sort_by(f64::total_cmp);
+    let p999_all = all[(all.len() as f64 * 0.999) as usize];
+    let p999: Vec<f64> = speeds
+        .iter_mut()
+        .map(|v| {
+            v.sort_by(f64::total_cmp);
+            v[((v.len() as f64 * 0.999) as usize).min(v.len() - 1)]
+        })
+        .collect();
+    let results = jumping_results(&blob, RestoreOptions::default());
+    let mut jumps = 0;
+    let (mut worst_ratio, mut worst_joint_ratio) = (0.0f64, 0.0f64);
+    for m in &results {
+        let q = m.rotations.as_ref().unwrap();
+        let frames = q.len() / n;
+        let natural = m.plan.frames() as f64;
+        let step = (natural - 1.0) / (frames as f64 - 1.0);
+        let mut k = 0u32;
+        for seg in &m.plan.segments()[..m.plan.segments().len() - 1] {
+            k += seg.len();
+            jumps += 1;
+            // Output frames from just before the junction to past the blend window.
+            let o = (k as f64 / step) as usize;
+            let lo = o.saturating_sub(3);
+            let hi = (o + (12.0 / step) as usize + 3).min(frames - 1);
+            for f in lo..hi {
+                for j in 0..n {
+                    let w = qangle(q[f * n + j], q[(f + 1) * n + j]) * fps;
+                    worst_ratio = worst_ratio.max(w / p999_all);
+                    worst_joint_ratio = worst_joint_ratio.max(w / p999[j].max(1e-6));
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{} results, {jumps} jumps; peak angular speed across a jump: {:.2} x the data's \
+         99.9th percentile over all joints ({p999_all:.2} rad/s), {:.2} x the same joint's",
+        results.len(),
+        worst_ratio,
+        worst_joint_ratio
+    );
+    assert!(jumps >= 5, "too few jumps to test: {jumps}");
+    assert!(worst_ratio <= 1.0, "{worst_ratio}");
+    // Per joint, retiming alone may play a clip up to 20% faster (speed_tolerance).
+    assert!(worst_joint_ratio <= 1.2, "{worst_joint_ratio}");
+}
+
+/// Mean, 99th percentile and max of `d`.
+fn stats(d: &mut [f32]) -> (f32, f32, f32) {
+    d.sort_by(f32::total_cmp);
+    let mean = d.iter().sum::<f32>() / d.len() as f32;
+    (mean, d[(d.len() as f64 * 0.99) as usize], d[d.len() - 1])
+}
+
+/// FK of the returned rotations on the source skeleton, mapped to the canonical joints,
+/// against the returned positions, over completions with and without jumps.
+/// The rotations are not smoothed (a clip followed without a jump comes back as stored);
+/// the positions are, by default (Gaussian, sigma 2 frames), which is most of the gap.
+/// Tolerances: default options mean 15 mm, 99th percentile 80 mm, max 250 mm (the largest
+/// gaps are in the last frames, where positions fade to the end pose linearly and the
+/// rotations by slerp); with position smoothing off, mean 2 mm, 99th percentile 30 mm.
+#[test]
+fn forward_kinematics_of_the_rotations_matches_the_positions() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob.rotations().unwrap();
+    let n = rot.joints();
+    let j = blob.joints();
+    let unsmoothed = RestoreOptions {
+        smooth_sigma: 0.0,
+        ..Default::default()
+    };
+    for (label, options) in [
+        ("default", RestoreOptions::default()),
+        ("unsmoothed", unsmoothed),
+    ] {
+        let mut all = Vec::new();
+        for m in jumping_results(&blob, options) {
+            let q = m.rotations.as_ref().unwrap();
+            let root = m.root.as_ref().unwrap();
+            for f in 0..root.len() {
+                let p = fk_canonical(&blob, rot, &q[f * n..(f + 1) * n], root[f]);
+                for c in 0..j {
+                    all.push(dist(p[c], m.frames[f * j + c]));
+                }
+            }
+        }
+        let (mean, p99, max) = stats(&mut all);
+        eprintln!(
+            "FK vs positions ({label} restore) over {} joint-frames: mean {:.2} mm, \
+             99th percentile {:.1} mm, max {:.1} mm",
+            all.len(),
+            mean * 1e3,
+            p99 * 1e3,
+            max * 1e3
+        );
+        if label == "default" {
+            assert!(
+                mean < 0.015 && p99 < 0.08 && max < 0.25,
+                "{mean} {p99} {max}"
+            );
+        } else {
+            assert!(mean < 0.002 && p99 < 0.03, "{mean} {p99}");
+        }
+    }
+}
