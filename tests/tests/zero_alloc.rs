@@ -2,6 +2,7 @@
 //! watches open, pose search, completion, restore and prediction.
 
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
     PredictionOptions, SearchMode,
@@ -26,6 +27,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The counter is global: tests that measure take turns.
+static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
     let before = ALLOCS.load(Ordering::SeqCst);
     let r = f();
@@ -34,6 +38,7 @@ fn allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
 
 #[test]
 fn queries_do_not_allocate() {
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     // Everything the queries need is prepared up front, outside the measured calls.
     let bytes = mograph_tests::graph_without_held_out();
     let (take, j) = mograph_tests::held_out_take();
@@ -127,6 +132,81 @@ fn queries_do_not_allocate() {
         .run(&mut Arena::new(&mut tiny))
     });
     assert_eq!(n, 0);
+    assert!(matches!(
+        r,
+        Err(mograph_runtime::Error::ArenaTooSmall { .. })
+    ));
+}
+
+#[test]
+fn rotation_restore_does_not_allocate() {
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let bytes = mograph_tests::graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let j = blob.joints();
+    let mut start = vec![[0.0f32; 3]; j];
+    let mut end = start.clone();
+    blob.pose(100, &mut start).unwrap();
+    blob.pose(600, &mut end).unwrap();
+    let mut plans = [PathPlan::default(); 4];
+    let mut arena = vec![0u8; 4 << 20];
+    let n = CompletionJob {
+        blob: &blob,
+        start: &start,
+        end: &end,
+        frames: 121,
+        options: CompletionOptions {
+            search: SearchMode::Exact,
+            ..Default::default()
+        },
+        out: &mut plans,
+    }
+    .run(&mut Arena::new(&mut arena))
+    .unwrap();
+    assert!(n > 0);
+    let s = blob.rotations().unwrap().joints();
+    let mut rot = vec![[0.0f32; 4]; 121 * s];
+    let mut root = vec![[0.0f32; 3]; 121];
+    let mut start_rot = vec![[0.0f32; 4]; s];
+    blob.rotations()
+        .unwrap()
+        .frame(100, &mut start_rot)
+        .unwrap();
+    let need = RotationRestoreJob::arena_bytes(&blob, plans[0].frames() as usize);
+    let mut exact_arena = vec![0u8; need];
+    let (r, n) = allocations(|| {
+        RotationRestoreJob {
+            blob: &blob,
+            plan: &plans[0],
+            start: &start,
+            end: Some(&end),
+            start_rotations: Some(&start_rot),
+            end_rotations: None,
+            positions: None,
+            options: RestoreOptions::default(),
+            out_rotations: &mut rot,
+            out_root: &mut root,
+        }
+        .run(&mut Arena::new(&mut exact_arena))
+    });
+    assert_eq!(n, 0, "rotation restore allocated");
+    r.unwrap();
+    // An arena smaller than the clip needs is an error, not a panic (the stated size is an
+    // upper bound including alignment padding, so a byte short may still fit).
+    let mut short = vec![0u8; need / 2];
+    let r = RotationRestoreJob {
+        blob: &blob,
+        plan: &plans[0],
+        start: &start,
+        end: Some(&end),
+        start_rotations: None,
+        end_rotations: None,
+        positions: None,
+        options: RestoreOptions::default(),
+        out_rotations: &mut rot,
+        out_root: &mut root,
+    }
+    .run(&mut Arena::new(&mut short));
     assert!(matches!(
         r,
         Err(mograph_runtime::Error::ArenaTooSmall { .. })
