@@ -2,6 +2,8 @@
 //! angular velocity across jumps, and forward kinematics of the rotations against the
 //! returned positions.
 
+#![allow(clippy::needless_range_loop)] // frame and joint indices read clearer here
+
 use mograph::bvh_out::{write_bvh, BvhSkeleton};
 use mograph::ingest::skeleton::{fk_frame, quat_to_mat, Mat3};
 use mograph::ingest::{self, LoadOptions};

@@ -29,6 +29,8 @@ fn fresh_blob() -> Vec<u8> {
         clusters: 80,
         code_bits: 48,
         no_index: false,
+        rotations: false,
+        no_rotations: false,
     };
     pipeline::build(&args.inputs, &args.options())
         .expect("build")
