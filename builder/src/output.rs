@@ -17,6 +17,12 @@ pub struct ResultJson {
     pub segments: Vec<(String, u32, u32)>,
     /// Frames, each a list of `[x, y, z]` per joint (metres, Y up).
     pub frames: Vec<Vec<[f32; 3]>>,
+    /// Per frame, each source joint's local rotation `[w, x, y, z]` (blobs with rotations).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotations: Option<Vec<Vec<[f32; 4]>>>,
+    /// Per frame, the source root's translation `[x, y, z]` (metres), with `rotations`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub root: Option<Vec<[f32; 3]>>,
 }
 
 /// The query as asked.
@@ -45,6 +51,12 @@ pub struct OutputJson {
     pub query: QueryJson,
     /// Results, best first.
     pub results: Vec<ResultJson>,
+    /// The source skeleton's joint names, when results carry rotations.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_joints: Option<Vec<String>>,
+    /// The source skeleton's parents (-1 for the root), with `source_joints`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_parents: Option<Vec<i32>>,
 }
 
 /// Builds the JSON document.
@@ -59,6 +71,18 @@ pub fn to_json(blob: &Blob, query: QueryJson, motions: &[Motion]) -> OutputJson 
             .map(|q| blob.parent(q).map(|p| p as i32).unwrap_or(-1))
             .collect(),
         query,
+        source_joints: blob.rotations().map(|r| {
+            let sk = r.skeleton();
+            (0..sk.joints())
+                .map(|q| sk.name(q).unwrap_or("?").to_string())
+                .collect()
+        }),
+        source_parents: blob.rotations().map(|r| {
+            let sk = r.skeleton();
+            (0..sk.joints())
+                .map(|q| sk.parent(q).map(|p| p as i32).unwrap_or(-1))
+                .collect()
+        }),
         results: motions
             .iter()
             .map(|m| ResultJson {
@@ -84,6 +108,11 @@ pub fn to_json(blob: &Blob, query: QueryJson, motions: &[Motion]) -> OutputJson 
                     })
                     .collect(),
                 frames: m.frames.chunks(j).map(|f| f.to_vec()).collect(),
+                rotations: m.rotations.as_ref().and_then(|r| {
+                    let s = blob.rotations()?.joints();
+                    Some(r.chunks(s).map(|f| f.to_vec()).collect())
+                }),
+                root: m.root.clone(),
             })
             .collect(),
     }

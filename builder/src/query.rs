@@ -244,6 +244,19 @@ pub fn predict(
     options: PredictionOptions,
     restore: RestoreOptions,
 ) -> anyhow::Result<Vec<Motion>> {
+    predict_with(blob, history, horizon, k, options, restore, None)
+}
+
+/// [`predict`], also starting from the last observed frame's rotations when given.
+pub fn predict_with(
+    blob: &Blob,
+    history: &[[f32; 3]],
+    horizon: u32,
+    k: usize,
+    options: PredictionOptions,
+    restore: RestoreOptions,
+    last_rotations: Option<&[[f32; 4]]>,
+) -> anyhow::Result<Vec<Motion>> {
     let j = blob.joints();
     let mut arena = vec![0u8; PredictionJob::arena_bytes(&options)];
     let mut plans = vec![PathPlan::default(); k];
@@ -258,5 +271,14 @@ pub fn predict(
     .map_err(runtime_err)
     .context("prediction")?;
     let last = &history[history.len() - j..];
-    restore_all(blob, &plans[..n], last, None, horizon as usize + 1, restore)
+    restore_all_with(
+        blob,
+        &plans[..n],
+        last,
+        None,
+        horizon as usize + 1,
+        restore,
+        last_rotations,
+        None,
+    )
 }

@@ -59,13 +59,16 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         },
         ..Default::default()
     };
-    let motions = query::predict(
+    // The last observed frame's rotations, when its file is on the blob's source skeleton.
+    let last_rot = query::load_rotations(&blob, &a.history);
+    let motions = query::predict_with(
         &blob,
         &history,
         horizon,
         a.k,
         options,
         RestoreOptions::default(),
+        last_rot.as_deref(),
     )?;
     anyhow::ensure!(
         !motions.is_empty(),
