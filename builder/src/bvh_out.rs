@@ -26,6 +26,9 @@ pub struct BvhSkeleton {
     pub channels: Vec<Vec<u8>>,
     /// Metres per file unit.
     pub unit_m: f32,
+    /// Joints besides the root whose local translation is animated (translation slot
+    /// `1 + i` is joint `animated[i]`'s).
+    pub animated: Vec<usize>,
 }
 
 impl BvhSkeleton {
@@ -46,6 +49,9 @@ impl BvhSkeleton {
                 })
                 .collect(),
             unit_m: s.unit_m(),
+            animated: (0..s.animated_joints())
+                .filter_map(|k| s.animated_joint(k))
+                .collect(),
         }
     }
 }
@@ -78,9 +84,16 @@ fn rotation_values(q: [f32; 4], axes: &[usize]) -> Vec<f64> {
     e[..axes.len()].iter().map(|v| v.to_degrees()).collect()
 }
 
-/// The BVH text of one motion: `rotations` is `frames * joints` local rotations, `root`
-/// the root translation per frame (metres).
-pub fn write_bvh(sk: &BvhSkeleton, fps: f32, rotations: &[[f32; 4]], root: &[[f32; 3]]) -> String {
+/// The BVH text of one motion: `rotations` is `frames * joints` local rotations,
+/// `translations` per frame the root translation then each animated joint's local one
+/// (metres).
+pub fn write_bvh(
+    sk: &BvhSkeleton,
+    fps: f32,
+    rotations: &[[f32; 4]],
+    translations: &[[f32; 3]],
+) -> String {
+    let slots = 1 + sk.animated.len();
     let n = sk.names.len();
     let unit = sk.unit_m as f64;
     let mut s = String::from("HIERARCHY\n");
@@ -133,7 +146,7 @@ pub fn write_bvh(sk: &BvhSkeleton, fps: f32, rotations: &[[f32; 4]], root: &[[f3
     }
     let kids = |p: usize| children(p).collect::<Vec<_>>();
     block(&mut s, sk, 0, 0, &kids);
-    let frames = root.len().min(rotations.len() / n.max(1));
+    let frames = (translations.len() / slots).min(rotations.len() / n.max(1));
     let _ = writeln!(
         s,
         "MOTION\nFrames: {frames}\nFrame Time: {:.7}",
@@ -150,7 +163,14 @@ pub fn write_bvh(sk: &BvhSkeleton, fps: f32, rotations: &[[f32; 4]], root: &[[f3
                 .map(|c| (c - 3) as usize)
                 .collect();
             let mut rot = rotation_values(rotations[f * n + j], &axes).into_iter();
-            let t = if j == 0 { root[f] } else { sk.offsets[j] };
+            let t = if j == 0 {
+                translations[f * slots]
+            } else {
+                match sk.animated.iter().position(|a| *a == j) {
+                    Some(k) => translations[f * slots + 1 + k],
+                    None => sk.offsets[j],
+                }
+            };
             for c in ch {
                 vals.push(if *c < 3 {
                     t[*c as usize] as f64 / unit

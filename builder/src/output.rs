@@ -20,9 +20,10 @@ pub struct ResultJson {
     /// Per frame, each source joint's local rotation `[w, x, y, z]` (blobs with rotations).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rotations: Option<Vec<Vec<[f32; 4]>>>,
-    /// Per frame, the source root's translation `[x, y, z]` (metres), with `rotations`.
+    /// Per frame, the source root's translation `[x, y, z]` (metres), then the local
+    /// translation of each joint in `source_animated`, with `rotations`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub root: Option<Vec<[f32; 3]>>,
+    pub translations: Option<Vec<Vec<[f32; 3]>>>,
 }
 
 /// The query as asked.
@@ -57,6 +58,9 @@ pub struct OutputJson {
     /// The source skeleton's parents (-1 for the root), with `source_joints`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source_parents: Option<Vec<i32>>,
+    /// Source joints besides the root whose local translation is animated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_animated: Option<Vec<usize>>,
 }
 
 /// Builds the JSON document.
@@ -81,6 +85,12 @@ pub fn to_json(blob: &Blob, query: QueryJson, motions: &[Motion]) -> OutputJson 
             let sk = r.skeleton();
             (0..sk.joints())
                 .map(|q| sk.parent(q).map(|p| p as i32).unwrap_or(-1))
+                .collect()
+        }),
+        source_animated: blob.rotations().map(|r| {
+            let sk = r.skeleton();
+            (0..sk.animated_joints())
+                .filter_map(|k| sk.animated_joint(k))
                 .collect()
         }),
         results: motions
@@ -112,7 +122,10 @@ pub fn to_json(blob: &Blob, query: QueryJson, motions: &[Motion]) -> OutputJson 
                     let s = blob.rotations()?.joints();
                     Some(r.chunks(s).map(|f| f.to_vec()).collect())
                 }),
-                root: m.root.clone(),
+                translations: m.translations.as_ref().and_then(|t| {
+                    let k = blob.rotations()?.translation_slots();
+                    Some(t.chunks(k).map(|f| f.to_vec()).collect())
+                }),
             })
             .collect(),
     }
@@ -181,7 +194,7 @@ pub fn write_results(
     let sk = crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton());
     let mut written = Vec::new();
     for (r, m) in motions.iter().enumerate() {
-        let (Some(q), Some(root)) = (&m.rotations, &m.root) else {
+        let (Some(q), Some(root)) = (&m.rotations, &m.translations) else {
             bail!("result {} has no rotations", r + 1);
         };
         let text = crate::bvh_out::write_bvh(&sk, blob.fps(), q, root);

@@ -77,8 +77,9 @@ pub struct Motion {
     pub frames: Vec<[f32; 3]>,
     /// `frames * source joints` local rotations `[w, x, y, z]`, when the blob has them.
     pub rotations: Option<Vec<[f32; 4]>>,
-    /// Root translation per frame (metres), with `rotations`.
-    pub root: Option<Vec<[f32; 3]>>,
+    /// Per frame, the root translation then each animated joint's local translation
+    /// (metres; `RotationsView::translation_slots` per frame), with `rotations`.
+    pub translations: Option<Vec<[f32; 3]>>,
 }
 
 /// Local rotations of frame `r.frame` of a file on the blob's source skeleton (at the
@@ -147,10 +148,11 @@ pub fn restore_all_with(
             }
             .run(&mut Arena::new(&mut arena))
             .map_err(runtime_err)?;
-            let (rotations, root) = match src_joints {
+            let (rotations, translations) = match src_joints {
                 Some(s) => {
                     let mut rot = vec![[0.0f32; 4]; frames * s];
-                    let mut root = vec![[0.0f32; 3]; frames];
+                    let slots = blob.rotations().map_or(1, |r| r.translation_slots());
+                    let mut tr = vec![[0.0f32; 3]; frames * slots];
                     let mut arena =
                         vec![0u8; RotationRestoreJob::arena_bytes(blob, plan.frames() as usize)];
                     RotationRestoreJob {
@@ -160,16 +162,13 @@ pub fn restore_all_with(
                         end,
                         start_rotations,
                         end_rotations,
-                        // The root comes from the database clips with the same floor
-                        // transforms; unsmoothed, so it stays in step with the limbs.
-                        positions: None,
                         options,
                         out_rotations: &mut rot,
-                        out_root: &mut root,
+                        out_translations: &mut tr,
                     }
                     .run(&mut Arena::new(&mut arena))
                     .map_err(runtime_err)?;
-                    (Some(rot), Some(root))
+                    (Some(rot), Some(tr))
                 }
                 None => (None, None),
             };
@@ -177,7 +176,7 @@ pub fn restore_all_with(
                 plan: *plan,
                 frames: out,
                 rotations,
-                root,
+                translations,
             })
         })
         .collect()

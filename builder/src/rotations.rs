@@ -6,10 +6,48 @@
 //! bones of other lengths).
 
 use crate::blob::SourceRotations;
+use crate::ingest::skeleton::{mat_mul, mat_vec, quat_to_mat, transpose, Mat3};
 use crate::ingest::{canonical, Motion};
 
 /// Largest rest-offset difference, metres, for two sources to count as one skeleton.
 pub const OFFSET_TOLERANCE_M: f32 = 1e-4;
+
+/// A joint with position channels whose local translation leaves its rest offset by more
+/// than this (metres) in any frame is stored as animated.
+pub const ANIMATED_TOLERANCE_M: f64 = 1e-3;
+
+/// Local translation (parent frame, metres) of every joint in every frame of `m`, from its
+/// global positions and local rotations: `t_j = G_parent^T (p_j - p_parent)`.
+fn local_translations(m: &Motion, rot: &[[f32; 4]]) -> Vec<[f64; 3]> {
+    let n = m.skeleton.len();
+    let mut out = Vec::with_capacity(rot.len());
+    let mut globals: Vec<Mat3> = Vec::with_capacity(n);
+    for f in 0..m.frames() {
+        globals.clear();
+        let pos = m.frame(f);
+        for j in 0..n {
+            let q = rot[f * n + j];
+            let local = quat_to_mat([q[0] as f64, q[1] as f64, q[2] as f64, q[3] as f64]);
+            match m.skeleton.parents[j] {
+                Some(p) => {
+                    let d = [
+                        (pos[j][0] - pos[p][0]) as f64,
+                        (pos[j][1] - pos[p][1]) as f64,
+                        (pos[j][2] - pos[p][2]) as f64,
+                    ];
+                    out.push(mat_vec(&transpose(&globals[p]), d));
+                    globals.push(mat_mul(&globals[p], &local));
+                }
+                None => {
+                    let p = pos[j];
+                    out.push([p[0] as f64, p[1] as f64, p[2] as f64]);
+                    globals.push(local);
+                }
+            }
+        }
+    }
+    out
+}
 
 /// Default BVH channels when a source is not BVH: root XYZ position then ZYX rotation,
 /// every other joint ZYX rotation (codes as in `ingest::channel`).
@@ -47,9 +85,11 @@ pub fn collect(sources: &[&Motion]) -> Result<SourceRotations, String> {
         channels,
         unit_m,
         canonical,
+        animated: Vec::new(),
         rotations: Vec::new(),
-        root: Vec::new(),
+        translations: Vec::new(),
     };
+    let mut locals = Vec::with_capacity(sources.len());
     for m in sources {
         let (Some(rot), Some(root)) = (&m.rotations, &m.root_translation) else {
             return Err(format!("{} has no rotation channels", m.source.display()));
@@ -77,7 +117,32 @@ pub fn collect(sources: &[&Motion]) -> Result<SourceRotations, String> {
             ));
         }
         out.rotations.extend_from_slice(rot);
-        out.root.extend_from_slice(root);
+        locals.push(local_translations(m, rot));
+    }
+    // Joints with position channels that move off their rest offset (Bandai Namco's Hips).
+    let n = out.names.len();
+    out.animated = (1..n)
+        .filter(|&j| {
+            out.channels[j].iter().any(|c| *c < 3)
+                && locals.iter().any(|l| {
+                    l.chunks(n).any(|fr| {
+                        (0..3).any(|k| {
+                            (fr[j][k] - out.offsets[j][k] as f64).abs() > ANIMATED_TOLERANCE_M
+                        })
+                    })
+                })
+        })
+        .collect();
+    for (m, l) in sources.iter().zip(&locals) {
+        let root = m.root_translation.as_ref().expect("checked above");
+        for (f, fr) in l.chunks(n).enumerate() {
+            out.translations.push(root[f]);
+            for &j in &out.animated {
+                let t = fr[j];
+                out.translations
+                    .push([t[0] as f32, t[1] as f32, t[2] as f32]);
+            }
+        }
     }
     Ok(out)
 }
@@ -89,17 +154,15 @@ pub fn subset(
     keep: impl Fn(usize) -> bool,
 ) -> SourceRotations {
     let s = r.joints();
-    let mut out = SourceRotations {
-        rotations: Vec::new(),
-        root: Vec::new(),
-        ..r.clone_skeleton()
-    };
+    let t = 1 + r.animated.len();
+    let mut out = r.clone_skeleton();
     let mut start = 0;
     for (i, len) in lens.iter().enumerate() {
         if keep(i) {
             out.rotations
                 .extend_from_slice(&r.rotations[start * s..(start + len) * s]);
-            out.root.extend_from_slice(&r.root[start..start + len]);
+            out.translations
+                .extend_from_slice(&r.translations[start * t..(start + len) * t]);
         }
         start += len;
     }
@@ -116,8 +179,9 @@ impl SourceRotations {
             channels: self.channels.clone(),
             unit_m: self.unit_m,
             canonical: self.canonical.clone(),
+            animated: self.animated.clone(),
             rotations: Vec::new(),
-            root: Vec::new(),
+            translations: Vec::new(),
         }
     }
 }

@@ -53,7 +53,13 @@ fn exact() -> CompletionOptions {
 }
 
 /// Canonical joint positions from forward kinematics of one frame of source rotations.
-fn fk_canonical(blob: &Blob, rot: &RotationsView, q: &[[f32; 4]], root: [f32; 3]) -> Vec<[f32; 3]> {
+/// `tr` is the frame's translations: the root's, then each animated joint's.
+fn fk_canonical(
+    blob: &Blob,
+    rot: &RotationsView,
+    q: &[[f32; 4]],
+    tr: &[[f32; 3]],
+) -> Vec<[f32; 3]> {
     let sk = rot.skeleton();
     let n = sk.joints();
     let parents: Vec<Option<usize>> = (0..n).map(|j| sk.parent(j)).collect();
@@ -63,7 +69,11 @@ fn fk_canonical(blob: &Blob, rot: &RotationsView, q: &[[f32; 4]], root: [f32; 3]
         .collect();
     let trans: Vec<[f64; 3]> = (0..n)
         .map(|j| {
-            let t = if j == 0 { root } else { sk.offset(j).unwrap() };
+            let t = match (j, sk.animated_slot(j)) {
+                (0, _) => tr[0],
+                (_, Some(k)) => tr[1 + k],
+                _ => sk.offset(j).unwrap(),
+            };
             [t[0] as f64, t[1] as f64, t[2] as f64]
         })
         .collect();
@@ -107,7 +117,7 @@ fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
         &BvhSkeleton::from_blob(rot.skeleton()),
         blob.fps(),
         m.rotations.as_ref().unwrap(),
-        m.root.as_ref().unwrap(),
+        m.translations.as_ref().unwrap(),
     );
     let back = ingest::bvh::parse(Path::new("round_trip.bvh"), &text).expect("our parser reads it");
     let orig = ingest::load_file(
@@ -300,9 +310,16 @@ fn forward_kinematics_of_the_rotations_matches_the_positions() {
         let mut all = Vec::new();
         for m in jumping_results(&blob, options) {
             let q = m.rotations.as_ref().unwrap();
-            let root = m.root.as_ref().unwrap();
-            for f in 0..root.len() {
-                let p = fk_canonical(&blob, rot, &q[f * n..(f + 1) * n], root[f]);
+            let slots = rot.translation_slots();
+            let tr = m.translations.as_ref().unwrap();
+            let frames = tr.len() / slots;
+            for f in 0..frames {
+                let p = fk_canonical(
+                    &blob,
+                    rot,
+                    &q[f * n..(f + 1) * n],
+                    &tr[f * slots..(f + 1) * slots],
+                );
                 for c in 0..j {
                     all.push(dist(p[c], m.frames[f * j + c]));
                 }

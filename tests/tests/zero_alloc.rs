@@ -182,10 +182,9 @@ fn rotation_restore_does_not_allocate() {
             end: Some(&end),
             start_rotations: Some(&start_rot),
             end_rotations: None,
-            positions: None,
             options: RestoreOptions::default(),
             out_rotations: &mut rot,
-            out_root: &mut root,
+            out_translations: &mut root,
         }
         .run(&mut Arena::new(&mut exact_arena))
     });
@@ -201,10 +200,9 @@ fn rotation_restore_does_not_allocate() {
         end: Some(&end),
         start_rotations: None,
         end_rotations: None,
-        positions: None,
         options: RestoreOptions::default(),
         out_rotations: &mut rot,
-        out_root: &mut root,
+        out_translations: &mut root,
     }
     .run(&mut Arena::new(&mut short));
     assert!(matches!(

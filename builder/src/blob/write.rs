@@ -214,10 +214,13 @@ pub struct SourceRotations {
     pub unit_m: f32,
     /// Per canonical joint, the source joints whose midpoint it is.
     pub canonical: Vec<(usize, usize)>,
+    /// Joints besides the root whose local translation is animated (increasing).
+    pub animated: Vec<usize>,
     /// Local rotations `[w, x, y, z]`, `frames * joints`, frame-major.
     pub rotations: Vec<[f32; 4]>,
-    /// Root translation per frame, metres.
-    pub root: Vec<[f32; 3]>,
+    /// Per frame, the root translation then each animated joint's local translation
+    /// (metres): `frames * (1 + animated.len())`.
+    pub translations: Vec<[f32; 3]>,
 }
 
 impl SourceRotations {
@@ -233,7 +236,7 @@ impl SourceRotations {
         out.extend_from_slice(&(s as u32).to_le_bytes());
         out.extend_from_slice(&self.unit_m.to_le_bytes());
         out.extend_from_slice(&(self.canonical.len() as u32).to_le_bytes());
-        out.extend_from_slice(&0u32.to_le_bytes());
+        out.extend_from_slice(&(self.animated.len() as u32).to_le_bytes());
         for j in 0..s {
             let p = self.parents[j].map(|p| p as u16).unwrap_or(NO_PARENT);
             out.extend_from_slice(&p.to_le_bytes());
@@ -252,13 +255,23 @@ impl SourceRotations {
             out.extend_from_slice(&(a as u16).to_le_bytes());
             out.extend_from_slice(&(b as u16).to_le_bytes());
         }
+        for &a in &self.animated {
+            out.extend_from_slice(&(a as u16).to_le_bytes());
+        }
         out.extend_from_slice(&string_table(&self.names));
         out
     }
 
     /// The `rotations` section.
     pub fn rotations_section(&self) -> Vec<u8> {
-        let mut out = f32s(&self.root.iter().flatten().copied().collect::<Vec<_>>());
+        let mut out = f32s(
+            &self
+                .translations
+                .iter()
+                .flatten()
+                .copied()
+                .collect::<Vec<_>>(),
+        );
         for q in &self.rotations {
             out.extend_from_slice(&mograph_runtime::blob::rotations::encode_quat(*q));
         }
@@ -320,9 +333,10 @@ impl BlobContents<'_> {
         }
         if let Some(r) = self.rotations {
             anyhow::ensure!(
-                r.root.len() == frames && r.rotations.len() == frames * r.joints(),
+                r.translations.len() == frames * (1 + r.animated.len())
+                    && r.rotations.len() == frames * r.joints(),
                 "rotations cover {} frames, the positions {frames}",
-                r.root.len()
+                r.rotations.len() / r.joints().max(1)
             );
             anyhow::ensure!(
                 r.canonical.len() == joints,
@@ -414,13 +428,16 @@ pub fn tiny_example() -> Vec<u8> {
         channels: vec![vec![0, 1, 2, 5, 4, 3], vec![5, 4, 3], vec![5, 4, 3]],
         unit_m: 0.01,
         canonical: vec![(0, 0), (1, 1), (2, 2)],
+        animated: vec![2],
         rotations: (0..frames * 3)
             .map(|i| {
                 let a = i as f32 * 0.01;
                 [a.cos(), 0.0, a.sin(), 0.0]
             })
             .collect(),
-        root: (0..frames).map(|f| positions[f * 3]).collect(),
+        translations: (0..frames)
+            .flat_map(|f| [positions[f * 3], [0.0, 0.6, -0.05 + 0.001 * f as f32]])
+            .collect(),
     };
     BlobContents {
         fps: 30.0,
@@ -502,6 +519,11 @@ mod tests {
         let a = (50 * 3 + 1) as f32 * 0.01;
         assert!((q[0] - a.cos()).abs() < 1e-4 && (q[2] - a.sin()).abs() < 1e-4);
         assert!(rot.rotation(75, 0).is_none() && rot.rotation(0, 3).is_none());
+        assert_eq!(rot.translation_slots(), 2);
+        assert_eq!(rot.skeleton().animated_joint(0), Some(2));
+        assert_eq!(rot.skeleton().animated_slot(2), Some(0));
+        assert_eq!(rot.translation(10, 1).unwrap(), [0.0, 0.6, -0.05 + 0.01]);
+        assert!(rot.translation(10, 2).is_none());
     }
 
     fn p_root(f: usize) -> [f32; 3] {

@@ -4,7 +4,8 @@
 //! ```text
 //! source_skeleton:
 //!   u32 S (source joints, 1..=MAX_JOINTS)   f32 unit_m (metres per BVH file unit)
-//!   u32 C (= header joints)                 u32 0
+//!   u32 C (= header joints)                 u32 X (joints besides the root whose local
+//!                                                  translation is animated, < S)
 //!   S records of 24 bytes:
 //!     u16 parent (NO_PARENT for joint 0; otherwise < its own index)
 //!     u8  channel count n (<= 6)   u8 0
@@ -12,10 +13,16 @@
 //!     2 x u8 0
 //!     3 x f32 rest offset from the parent, metres
 //!   C x (u16 a, u16 b): canonical joint c is the midpoint of source joints a and b
+//!   X x u16: the animated joints, strictly increasing, each in 1..S
 //!   string table of the S joint names (as `joint_names`)
 //! rotations:
-//!   frames x 3 x f32   root (joint 0) translation, metres
-//!   frames x S x 6 B   local rotation of each joint, smallest-three in 48 bits
+//!   frames x (1 + X) x 3 x f32   root (joint 0) translation, then the X animated joints'
+//!                                local translations (parent frame), metres
+//!   frames x S x 6 B             local rotation of each joint, smallest-three in 48 bits
+//! ```
+//! Every other joint's local translation is its rest offset (Bandai Namco files animate
+//! `Hips` under a still `joint_Root` through position channels: such joints are listed).
+//! ```text
 //! ```
 //!
 //! **Smallest-three in 48 bits** (little-endian `u48`): bits 0..45 hold the three
@@ -122,6 +129,7 @@ pub struct SourceSkeleton<'a> {
     unit_m: f32,
     records: &'a [u8],
     mapping: LeSlice<'a, u16>,
+    animated: LeSlice<'a, u16>,
     names: StrTab<'a>,
 }
 
@@ -158,19 +166,37 @@ impl<'a> SourceSkeleton<'a> {
         if c != canonical {
             return Err(bad(k, 0, "canonical joint count differs from the header"));
         }
+        let x = u32_at(bytes, 12).ok_or(bad(k, 0, "truncated"))? as usize;
+        if x >= s {
+            return Err(bad(
+                k,
+                0,
+                "more animated joints than joints besides the root",
+            ));
+        }
         // s <= 64 and c <= 64: these products are small.
         let rec_end = 16usize.saturating_add(s.saturating_mul(JOINT_RECORD_BYTES));
         let map_end = rec_end.saturating_add(c.saturating_mul(4));
+        let anim_end = map_end.saturating_add(x.saturating_mul(2));
         let records = bytes.get(16..rec_end).ok_or(bad(k, 0, "truncated"))?;
         let mapping = LeSlice::new(bytes.get(rec_end..map_end).ok_or(bad(k, 0, "truncated"))?);
-        let names = StrTab::parse(bytes.get(map_end..).unwrap_or(&[]), k, s)?;
+        let animated = LeSlice::new(bytes.get(map_end..anim_end).ok_or(bad(k, 0, "truncated"))?);
+        let names = StrTab::parse(bytes.get(anim_end..).unwrap_or(&[]), k, s)?;
         let sk = SourceSkeleton {
             joints: s,
             unit_m,
             records,
             mapping,
+            animated,
             names,
         };
+        let mut prev = 0u16;
+        for (i, a) in sk.animated.iter().enumerate() {
+            if a <= prev || a as usize >= s {
+                return Err(bad(k, i, "animated joints must rise within 1..joints"));
+            }
+            prev = a;
+        }
         for j in 0..s {
             let p = sk.parent_raw(j).ok_or(bad(k, j, "truncated"))?;
             let ok = if j == 0 {
@@ -258,6 +284,21 @@ impl<'a> SourceSkeleton<'a> {
         Some([f32_at(r, 12)?, f32_at(r, 16)?, f32_at(r, 20)?])
     }
 
+    /// Joints besides the root whose local translation is animated.
+    pub fn animated_joints(&self) -> usize {
+        self.animated.len()
+    }
+
+    /// The `k`-th animated joint.
+    pub fn animated_joint(&self, k: usize) -> Option<usize> {
+        self.animated.get(k).map(usize::from)
+    }
+
+    /// Which animated slot joint `j` has (`None` for the root and for joints at rest).
+    pub fn animated_slot(&self, j: usize) -> Option<usize> {
+        self.animated.iter().position(|a| a as usize == j)
+    }
+
     /// The two source joints whose midpoint canonical joint `c` is (equal for a plain pick).
     pub fn canonical_source(&self, c: usize) -> Option<(usize, usize)> {
         let i = c.checked_mul(2)?;
@@ -295,7 +336,8 @@ impl<'a> RotationsView<'a> {
         let skeleton = SourceSkeleton::parse(skel, h.joints as usize)?;
         let frames = h.frames as u64;
         let s = skeleton.joints as u64;
-        let root_len = frames.saturating_mul(12);
+        let per_frame = (skeleton.animated.len() as u64).saturating_add(1);
+        let root_len = frames.saturating_mul(per_frame).saturating_mul(12);
         let expected = root_len.saturating_add(
             frames
                 .saturating_mul(s)
@@ -338,9 +380,24 @@ impl<'a> RotationsView<'a> {
         self.skeleton.joints
     }
 
+    /// Translations stored per frame: the root's plus one per animated joint.
+    pub fn translation_slots(&self) -> usize {
+        self.skeleton.animated.len().saturating_add(1)
+    }
+
     /// Root translation of frame `f`, metres.
     pub fn root(&self, f: usize) -> Option<[f32; 3]> {
-        let b = f.checked_mul(3)?;
+        self.translation(f, 0)
+    }
+
+    /// Translation slot `k` of frame `f`, metres: 0 the root's, `1 + i` the local
+    /// translation of animated joint `i`.
+    pub fn translation(&self, f: usize, k: usize) -> Option<[f32; 3]> {
+        let slots = self.translation_slots();
+        if k >= slots {
+            return None;
+        }
+        let b = f.checked_mul(slots)?.checked_add(k)?.checked_mul(3)?;
         Some([
             self.root.get(b)?,
             self.root.get(b.checked_add(1)?)?,

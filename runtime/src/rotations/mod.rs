@@ -1,8 +1,9 @@
 //! Skinning-ready output: local joint rotations of the source skeleton along a path.
 //!
 //! [`RotationRestoreJob`] takes the same [`PathPlan`] as [`RestoreJob`](crate::restore::RestoreJob)
-//! and writes, per output frame, every source joint's local rotation and the root's
-//! translation (metres, Y up), for blobs built with the `rotations` section:
+//! and writes, per output frame, every source joint's local rotation, the root's
+//! translation (metres, Y up) and the local translations of the joints the blob lists as
+//! animated, for blobs built with the `rotations` section:
 //!
 //! 1. Database clips give the rotations directly. Each segment gets the floor transform the
 //!    position restore gives it (computed the same way from the canonical poses): the
@@ -13,13 +14,13 @@
 //!    same smoothstep as the positions' offset (`q_out = (d)^fade · q`, a slerp from the
 //!    identity: one-sided, in the spirit of inertialization; default window 10 frames).
 //!    A short segment hands its residual on to the next junction, as for positions.
-//! 3. Retimed to the requested frame count: slerp in time (linear for the root).
+//! 3. Retimed to the requested frame count: slerp in time (linear for translations).
 //! 4. The root translation meets the start pose's root joint, and the end pose's up to
 //!    the floor transform the position restore uses; optional start and end rotations are
 //!    met exactly (the end's root up to its heading). Each difference fades in over the
 //!    first or last `blend` frames.
-//! 5. When the position restore's output is given, the root translation follows its root
-//!    joint, so both outputs place the character at the same spot.
+//!
+//! Animated joints' local translations play as stored (retimed), without blending.
 //!
 //! No smoothing is applied to the rotations: with no jump and the natural frame count,
 //! the output is the database's rotations (up to the 48-bit quantization).
@@ -51,15 +52,13 @@ pub struct RotationRestoreJob<'b, 'q, 'o> {
     pub start_rotations: Option<&'q [Quat]>,
     /// Local rotations it must end with (the root up to its heading).
     pub end_rotations: Option<&'q [Quat]>,
-    /// The position restore's output for the same plan (`frames * joints`): when given,
-    /// the root translation follows its root joint.
-    pub positions: Option<&'q [[f32; 3]]>,
     /// Options (`blend` is used; smoothing applies to positions only).
     pub options: RestoreOptions,
-    /// `frames * source joints` local rotations, frame-major; `frames = out_root.len()`.
+    /// `frames * source joints` local rotations, frame-major.
     pub out_rotations: &'o mut [Quat],
-    /// Root translation per frame, metres (at least 2 frames).
-    pub out_root: &'o mut [[f32; 3]],
+    /// `frames * slots` translations, metres, frame-major (at least 2 frames): slot 0 the
+    /// root's, slot `1 + i` animated joint `i`'s local one (`RotationsView::translation_slots`).
+    pub out_translations: &'o mut [[f32; 3]],
 }
 
 fn smoothstep(x: f32) -> f32 {
@@ -118,20 +117,17 @@ impl RotationRestoreJob<'_, '_, '_> {
         if let Some(e) = self.end {
             check_pose(self.blob, e)?;
         }
-        let frames = self.out_root.len();
+        let slots = rot.translation_slots();
+        let frames = self.out_translations.len().checked_div(slots).unwrap_or(0);
         let needed = frames.saturating_mul(s);
-        if frames < 2 || self.out_rotations.len() != needed {
+        if frames < 2
+            || self.out_rotations.len() != needed
+            || self.out_translations.len() != frames.saturating_mul(slots)
+        {
             return Err(Error::OutputTooSmall {
                 needed: needed.max(s.saturating_mul(2)),
                 given: self.out_rotations.len(),
             });
-        }
-        if let Some(p) = self.positions {
-            if p.len() != frames.saturating_mul(self.blob.joints()) {
-                return Err(Error::BadOption {
-                    what: "positions must hold the same frames as the output",
-                });
-            }
         }
         for r in [self.start_rotations, self.end_rotations]
             .into_iter()
@@ -157,9 +153,10 @@ impl RotationRestoreJob<'_, '_, '_> {
     /// Arena bytes a rotation restore of a path of `natural` frames needs.
     pub fn arena_bytes(blob: &Blob, natural: usize) -> usize {
         let s = blob.rotations().map_or(0, |r| r.joints());
+        let slots = blob.rotations().map_or(1, |r| r.translation_slots());
         let mut p = ArenaPlan::default();
         p.take::<Quat>(natural.saturating_mul(s));
-        p.take::<[f32; 3]>(natural);
+        p.take::<[f32; 3]>(natural.saturating_mul(slots));
         p.bytes()
     }
 
@@ -170,10 +167,11 @@ impl RotationRestoreJob<'_, '_, '_> {
         let rot = self.rotations()?;
         let s = rot.joints();
         let j = blob.joints();
-        let frames = self.out_root.len();
+        let slots = rot.translation_slots();
+        let frames = self.out_translations.len().checked_div(slots).unwrap_or(0);
         let natural = self.plan.frames() as usize;
         let clip = arena.take::<Quat>(natural.saturating_mul(s))?;
-        let clip_root = arena.take::<[f32; 3]>(natural)?;
+        let clip_tr = arena.take::<[f32; 3]>(natural.saturating_mul(slots))?;
         let blend = (self.options.blend as usize).max(1);
 
         // 1 + 2: concatenate; floor transforms exactly as the position restore does.
@@ -182,6 +180,8 @@ impl RotationRestoreJob<'_, '_, '_> {
         let mut next_rot = [quat::IDENTITY; MAX_JOINTS];
         let mut qs = [quat::IDENTITY; MAX_JOINTS];
         let mut arrived = [[0.0f32; 3]; MAX_JOINTS];
+        // Where the canonical root joint starts (the first segment has no offset).
+        let mut first_root = [0.0f32; 3];
         let mut k = 0usize;
         for (i, seg) in self.plan.segments().iter().enumerate() {
             blob.pose(seg.first as usize, &mut pose)
@@ -204,6 +204,9 @@ impl RotationRestoreJob<'_, '_, '_> {
                     let a = transform.apply(*f);
                     *o = [t[0] - a[0], t[1] - a[1], t[2] - a[2]];
                 }
+            }
+            if i == 0 {
+                first_root = transform.apply(first.first().copied().unwrap_or([0.0; 3]));
             }
             let yaw = quat::yaw(transform.yaw.angle());
             if i != 0 {
@@ -228,8 +231,16 @@ impl RotationRestoreJob<'_, '_, '_> {
                 let root = rot.root(f).ok_or(Error::BadOption { what: "frame" })?;
                 let a = transform.apply(root);
                 let o = offset.first().copied().unwrap_or([0.0; 3]);
-                if let Some(c) = clip_root.get_mut(k) {
+                if let Some(c) = clip_tr.get_mut(at(k, slots, 0)) {
                     *c = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
+                }
+                for slot in 1..slots {
+                    let t = rot
+                        .translation(f, slot)
+                        .ok_or(Error::BadOption { what: "frame" })?;
+                    if let Some(c) = clip_tr.get_mut(at(k, slots, slot)) {
+                        *c = t;
+                    }
                 }
                 k = k.saturating_add(1);
             }
@@ -294,14 +305,18 @@ impl RotationRestoreJob<'_, '_, '_> {
                     *o = quat::slerp(*qa, *qb, w);
                 }
             }
-            if let (Some(ra), Some(rb), Some(o)) =
-                (clip_root.get(a), clip_root.get(b), self.out_root.get_mut(i))
-            {
-                *o = [
-                    ra[0] + (rb[0] - ra[0]) * w,
-                    ra[1] + (rb[1] - ra[1]) * w,
-                    ra[2] + (rb[2] - ra[2]) * w,
-                ];
+            for slot in 0..slots {
+                if let (Some(ra), Some(rb), Some(o)) = (
+                    clip_tr.get(at(a, slots, slot)),
+                    clip_tr.get(at(b, slots, slot)),
+                    self.out_translations.get_mut(at(i, slots, slot)),
+                ) {
+                    *o = [
+                        ra[0] + (rb[0] - ra[0]) * w,
+                        ra[1] + (rb[1] - ra[1]) * w,
+                        ra[2] + (rb[2] - ra[2]) * w,
+                    ];
+                }
             }
         }
 
@@ -309,9 +324,14 @@ impl RotationRestoreJob<'_, '_, '_> {
         // the poses' root joint, the rotations when given.
         let fade_len = blend.min(frames / 2).max(1);
         let last = frames.saturating_sub(1);
-        let root0 = self.out_root.first().copied().unwrap_or([0.0; 3]);
-        let s0 = self.start.first().copied().unwrap_or(root0);
-        let start_shift = [s0[0] - root0[0], s0[1] - root0[1], s0[2] - root0[2]];
+        // Canonical root joint against canonical root joint (the source root may be
+        // another joint, e.g. Bandai Namco's `joint_Root` under the canonical `Hips`).
+        let s0 = self.start.first().copied().unwrap_or(first_root);
+        let start_shift = [
+            s0[0] - first_root[0],
+            s0[1] - first_root[1],
+            s0[2] - first_root[2],
+        ];
         let mut end_shift = [0.0f32; 3];
         // The floor transform that places the end pose where the motion arrives.
         let mut end_turn: Option<Quat> = None;
@@ -327,7 +347,8 @@ impl RotationRestoreJob<'_, '_, '_> {
                 placed[2] - at_end[2],
             ];
         }
-        for (i, r) in self.out_root.iter_mut().enumerate() {
+        let roots = self.out_translations.iter_mut().step_by(slots.max(1));
+        for (i, r) in roots.enumerate() {
             let ws = 1.0 - smoothstep(i as f32 / fade_len as f32);
             let we = if self.end.is_some() {
                 1.0 - smoothstep(last.saturating_sub(i) as f32 / fade_len as f32)
@@ -387,14 +408,6 @@ impl RotationRestoreJob<'_, '_, '_> {
             }
         }
 
-        // 5: the root follows the position restore's root joint.
-        if let Some(p) = self.positions {
-            for (i, o) in self.out_root.iter_mut().enumerate() {
-                if let Some(r) = p.get(at(i, j, 0)) {
-                    *o = *r;
-                }
-            }
-        }
         Ok(())
     }
 }
