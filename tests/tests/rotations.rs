@@ -344,3 +344,113 @@ fn forward_kinematics_of_the_rotations_matches_the_positions() {
         }
     }
 }
+
+/// Bandai Namco takes (../shared/data, when present): the source root `joint_Root` is not
+/// the canonical root, and `Hips` moves by position channels. Ten takes of one performer's
+/// skeleton: the round trip of a clip and FK against the positions.
+#[test]
+fn bandai_namco_round_trip_and_fk() {
+    let root = ["../../shared/data", "/work/shared/data"]
+        .iter()
+        .map(|p| {
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(p)
+                .join("bandai-namco-research/dataset-1")
+        })
+        .find(|p| p.exists());
+    let Some(dir) = root else {
+        eprintln!("note: Bandai Namco data absent, skipping");
+        return;
+    };
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with(".bvh.gz"))
+        .collect();
+    files.sort();
+    let opts = LoadOptions::default();
+    let first = ingest::load_file(&files[0], &opts).unwrap();
+    let same: Vec<_> = files
+        .iter()
+        .filter(|p| {
+            let m = ingest::load_file(p, &opts).unwrap();
+            m.skeleton == first.skeleton
+        })
+        .take(10)
+        .cloned()
+        .collect();
+    assert!(same.len() >= 3);
+    let build = mograph::pipeline::BuildOptions {
+        index: None,
+        rotations: Some(true),
+        ..Default::default()
+    };
+    let bytes = mograph::pipeline::build(&same, &build).unwrap().blob;
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob.rotations().unwrap();
+    assert!(
+        rot.skeleton().animated_joints() >= 1,
+        "Hips moves by position channels"
+    );
+    let seq = blob.sequence(0).unwrap();
+    let (a, b) = (seq.first_frame + 10, seq.first_frame + 70);
+    let motions = query::complete(
+        &blob,
+        &pose(&blob, a),
+        &pose(&blob, b),
+        61,
+        3,
+        exact(),
+        RestoreOptions::default(),
+    )
+    .unwrap();
+    let m = motions
+        .iter()
+        .find(|m| m.plan.segments() == [Segment { first: a, last: b }])
+        .expect("the clip followed with no jump");
+    let tr = m.translations.as_ref().unwrap();
+    let q = m.rotations.as_ref().unwrap();
+    let text = write_bvh(&BvhSkeleton::from_blob(rot.skeleton()), blob.fps(), q, tr);
+    let back = ingest::bvh::parse(Path::new("bn.bvh"), &text).unwrap();
+    let orig = ingest::load_file(&same[0], &opts).unwrap();
+    let n = orig.skeleton.len();
+    let (mut worst_angle, mut worst_pos) = (0.0f64, 0.0f32);
+    for f in 0..61 {
+        for j in 0..n {
+            let (x, y) = (
+                back.rotations.as_ref().unwrap()[f * n + j],
+                orig.rotations.as_ref().unwrap()[(10 + f) * n + j],
+            );
+            worst_angle = worst_angle.max(qangle(x, y));
+            worst_pos = worst_pos.max(dist(back.frame(f)[j], orig.frame(10 + f)[j]));
+        }
+    }
+    let slots = rot.translation_slots();
+    let (n, j) = (rot.joints(), blob.joints());
+    let mut d = Vec::new();
+    for f in 0..61 {
+        let p = fk_canonical(
+            &blob,
+            rot,
+            &q[f * n..(f + 1) * n],
+            &tr[f * slots..(f + 1) * slots],
+        );
+        for c in 0..j {
+            d.push(dist(p[c], m.frames[f * j + c]));
+        }
+    }
+    let (mean, _, max) = stats(&mut d);
+    eprintln!(
+        "Bandai Namco round trip: worst angle {worst_angle:.3e} rad, joint position {:.3} mm; \
+         FK vs positions on the clip: mean {:.2} mm, max {:.1} mm",
+        worst_pos * 1e3,
+        mean * 1e3,
+        max * 1e3
+    );
+    assert!(
+        worst_angle <= MAX_ANGLE_ERROR as f64 + 2e-6,
+        "{worst_angle}"
+    );
+    assert!(worst_pos < 1e-3, "{worst_pos}");
+    assert!(mean < 0.015 && max < 0.1, "{mean} {max}");
+}
