@@ -401,6 +401,68 @@ enum MographStatus mograph_restore(const struct MographBlob *h,
                                    float *out,
                                    size_t out_len);
 
+// Source-skeleton joints of the blob's rotations section (0 when it has none, or `h` is
+// NULL).
+//
+// # Safety
+// `h` is NULL or a handle.
+uint32_t mograph_blob_source_joints(const struct MographBlob *h);
+
+// Translations per frame of [`mograph_restore_rotations`]' output: the root's, then one
+// per animated joint (0 when the blob has no rotations).
+//
+// # Safety
+// `h` is NULL or a handle.
+uint32_t mograph_blob_translation_slots(const struct MographBlob *h);
+
+// Writes the source skeleton: `parents[0..source_joints]` (-1 for the root) and
+// `offsets[0..3 * source_joints]` (rest offset from the parent, metres). Either output
+// may be NULL to skip it.
+//
+// # Safety
+// `h` is NULL or a handle; `parents` is NULL or `parents_cap` writable `int32_t`;
+// `offsets` is NULL or `offsets_cap` writable floats.
+enum MographStatus mograph_blob_source_skeleton(const struct MographBlob *h,
+                                                int32_t *parents,
+                                                size_t parents_cap,
+                                                float *offsets,
+                                                size_t offsets_cap);
+
+// Arena bytes [`mograph_restore_rotations`] needs for `path` (0 for NULL or a blob
+// without rotations).
+//
+// # Safety
+// `h` is NULL or a handle; `path` is NULL or readable.
+size_t mograph_rotation_restore_arena_bytes(const struct MographBlob *h,
+                                            const struct MographPath *path);
+
+// Turns `path` into the source skeleton's local rotations: `out_rotations` receives
+// `frames * source_joints` quaternions `w, x, y, z` (`4 * source_joints` floats per
+// frame) and `out_translations` `frames * translation_slots` points (the root's
+// translation, then each animated joint's local one, metres), where `frames =
+// out_translations_len / (3 * translation_slots)` (at least 2). `start` and `end` are
+// the same canonical poses given to [`mograph_restore`] (`end` NULL for a prediction);
+// `start_rotations` / `end_rotations` (`4 * source_joints` floats each, or NULL) are
+// met when given. `options` may be NULL for the defaults.
+//
+// # Safety
+// Every pointer is NULL or valid for its length.
+enum MographStatus mograph_restore_rotations(const struct MographBlob *h,
+                                             const struct MographPath *path,
+                                             const float *start,
+                                             const float *end,
+                                             size_t pose_len,
+                                             const float *start_rotations,
+                                             const float *end_rotations,
+                                             size_t rotations_len,
+                                             const struct MographRestoreOptions *options,
+                                             uint8_t *arena,
+                                             size_t arena_len,
+                                             float *out_rotations,
+                                             size_t out_rotations_len,
+                                             float *out_translations,
+                                             size_t out_translations_len);
+
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus

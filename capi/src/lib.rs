@@ -1058,3 +1058,189 @@ pub unsafe extern "C" fn mograph_restore(
         Ok(())
     })())
 }
+
+// ---------------------------------------------------------------------------------------
+// Rotations (blobs built with the rotations section)
+
+/// Source-skeleton joints of the blob's rotations section (0 when it has none, or `h` is
+/// NULL).
+///
+/// # Safety
+/// `h` is NULL or a handle.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_blob_source_joints(h: *const MographBlob) -> u32 {
+    unsafe { blob(h) }
+        .ok()
+        .and_then(|b| b.rotations())
+        .map_or(0, |r| r.joints() as u32)
+}
+
+/// Translations per frame of [`mograph_restore_rotations`]' output: the root's, then one
+/// per animated joint (0 when the blob has no rotations).
+///
+/// # Safety
+/// `h` is NULL or a handle.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_blob_translation_slots(h: *const MographBlob) -> u32 {
+    unsafe { blob(h) }
+        .ok()
+        .and_then(|b| b.rotations())
+        .map_or(0, |r| r.translation_slots() as u32)
+}
+
+/// Writes the source skeleton: `parents[0..source_joints]` (-1 for the root) and
+/// `offsets[0..3 * source_joints]` (rest offset from the parent, metres). Either output
+/// may be NULL to skip it.
+///
+/// # Safety
+/// `h` is NULL or a handle; `parents` is NULL or `parents_cap` writable `int32_t`;
+/// `offsets` is NULL or `offsets_cap` writable floats.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_blob_source_skeleton(
+    h: *const MographBlob,
+    parents: *mut i32,
+    parents_cap: usize,
+    offsets: *mut f32,
+    offsets_cap: usize,
+) -> MographStatus {
+    done((|| {
+        let b = unsafe { blob(h) }?;
+        let r = b.rotations().ok_or(MographStatus::BadOption)?;
+        let sk = r.skeleton();
+        let n = sk.joints();
+        if !parents.is_null() {
+            let out = unsafe { out_slice(parents, parents_cap) }?;
+            let out = out.get_mut(..n).ok_or(MographStatus::OutputTooSmall)?;
+            for (j, o) in out.iter_mut().enumerate() {
+                *o = sk.parent(j).map_or(-1, |p| p as i32);
+            }
+        }
+        if !offsets.is_null() {
+            let out = unsafe { points_mut(offsets, offsets_cap) }?;
+            let out = out.get_mut(..n).ok_or(MographStatus::OutputTooSmall)?;
+            for (j, o) in out.iter_mut().enumerate() {
+                *o = sk.offset(j).ok_or(MographStatus::OutOfRange)?;
+            }
+        }
+        Ok(())
+    })())
+}
+
+/// Arena bytes [`mograph_restore_rotations`] needs for `path` (0 for NULL or a blob
+/// without rotations).
+///
+/// # Safety
+/// `h` is NULL or a handle; `path` is NULL or readable.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_rotation_restore_arena_bytes(
+    h: *const MographBlob,
+    path: *const MographPath,
+) -> usize {
+    let r = (|| {
+        let b = unsafe { blob(h) }?;
+        b.rotations().ok_or(MographStatus::BadOption)?;
+        let p = plan_of(&unsafe { read(path) }?);
+        Ok::<_, MographStatus>(mograph_runtime::rotations::RotationRestoreJob::arena_bytes(
+            b,
+            p.frames() as usize,
+        ))
+    })();
+    r.unwrap_or(0)
+}
+
+/// Quaternions `[w, x, y, z]` from caller floats (`n` a multiple of 4).
+///
+/// # Safety
+/// `p` is NULL or points to `n` readable floats.
+unsafe fn quats<'a>(p: *const f32, n: usize) -> Result<&'a [[f32; 4]], MographStatus> {
+    if p.is_null() {
+        return Err(MographStatus::NullPointer);
+    }
+    if !aligned(p) {
+        return Err(MographStatus::Misaligned);
+    }
+    if n % 4 != 0 {
+        return Err(MographStatus::BadLength);
+    }
+    // SAFETY: `[f32; 4]` has the alignment of f32; the caller guarantees `n` floats.
+    Ok(unsafe { core::slice::from_raw_parts(p.cast::<[f32; 4]>(), n / 4) })
+}
+
+/// Turns `path` into the source skeleton's local rotations: `out_rotations` receives
+/// `frames * source_joints` quaternions `w, x, y, z` (`4 * source_joints` floats per
+/// frame) and `out_translations` `frames * translation_slots` points (the root's
+/// translation, then each animated joint's local one, metres), where `frames =
+/// out_translations_len / (3 * translation_slots)` (at least 2). `start` and `end` are
+/// the same canonical poses given to [`mograph_restore`] (`end` NULL for a prediction);
+/// `start_rotations` / `end_rotations` (`4 * source_joints` floats each, or NULL) are
+/// met when given. `options` may be NULL for the defaults.
+///
+/// # Safety
+/// Every pointer is NULL or valid for its length.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_restore_rotations(
+    h: *const MographBlob,
+    path: *const MographPath,
+    start: *const f32,
+    end: *const f32,
+    pose_len: usize,
+    start_rotations: *const f32,
+    end_rotations: *const f32,
+    rotations_len: usize,
+    options: *const MographRestoreOptions,
+    arena: *mut u8,
+    arena_len: usize,
+    out_rotations: *mut f32,
+    out_rotations_len: usize,
+    out_translations: *mut f32,
+    out_translations_len: usize,
+) -> MographStatus {
+    done((|| {
+        let blob = unsafe { blob(h) }?;
+        let plan = plan_of(&unsafe { read(path) }?);
+        let start = unsafe { points(start, pose_len) }?;
+        let end = if end.is_null() {
+            None
+        } else {
+            Some(unsafe { points(end, pose_len) }?)
+        };
+        let start_rotations = if start_rotations.is_null() {
+            None
+        } else {
+            Some(unsafe { quats(start_rotations, rotations_len) }?)
+        };
+        let end_rotations = if end_rotations.is_null() {
+            None
+        } else {
+            Some(unsafe { quats(end_rotations, rotations_len) }?)
+        };
+        let options = if options.is_null() {
+            RestoreOptions::default()
+        } else {
+            unsafe { read(options) }?.to_runtime()?
+        };
+        let arena = unsafe { arena_mem(arena, arena_len) }?;
+        if out_rotations_len % 4 != 0 || out_translations_len % 3 != 0 {
+            return Err(MographStatus::BadLength);
+        }
+        let rot = unsafe { out_slice(out_rotations, out_rotations_len) }?;
+        // SAFETY: the floats of `rot` as arrays of four, same alignment.
+        let rot = unsafe {
+            core::slice::from_raw_parts_mut(rot.as_mut_ptr().cast::<[f32; 4]>(), rot.len() / 4)
+        };
+        let tr = unsafe { points_mut(out_translations, out_translations_len) }?;
+        mograph_runtime::rotations::RotationRestoreJob {
+            blob,
+            plan: &plan,
+            start,
+            end,
+            start_rotations,
+            end_rotations,
+            options,
+            out_rotations: rot,
+            out_translations: tr,
+        }
+        .run(&mut Arena::new(arena))?;
+        Ok(())
+    })())
+}

@@ -1,0 +1,129 @@
+//! The C ABI's rotation calls on a blob with rotations (CMU subject 131, bundled): the
+//! result equals the runtime job's, and bad lengths are status codes.
+
+use mograph::pipeline::{self, BuildOptions};
+use mograph_capi::*;
+use std::path::PathBuf;
+
+fn blob_bytes() -> Vec<u8> {
+    let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../data/cmu"));
+    let inputs: Vec<PathBuf> = ["131_01.bvh", "131_03.bvh"]
+        .iter()
+        .map(|f| data.join(f))
+        .collect();
+    let opts = BuildOptions {
+        fps: Some(30.0),
+        index: None,
+        rotations: Some(true),
+        ..Default::default()
+    };
+    pipeline::build(&inputs, &opts).unwrap().blob
+}
+
+#[test]
+fn rotations_through_the_c_abi() {
+    let bytes = blob_bytes();
+    let mut storage = MographBlobStorage {
+        opaque: [0; MOGRAPH_BLOB_STORAGE_WORDS],
+    };
+    let mut h: *const MographBlob = std::ptr::null();
+    let st = unsafe {
+        mograph_blob_open(
+            bytes.as_ptr(),
+            bytes.len(),
+            (&mut storage as *mut MographBlobStorage).cast(),
+            std::mem::size_of::<MographBlobStorage>(),
+            &mut h,
+        )
+    };
+    assert_eq!(st, MographStatus::Ok);
+    let s = unsafe { mograph_blob_source_joints(h) } as usize;
+    let slots = unsafe { mograph_blob_translation_slots(h) } as usize;
+    assert_eq!((s, slots), (31, 1));
+    let mut parents = vec![0i32; s];
+    let mut offsets = vec![0f32; 3 * s];
+    let st = unsafe {
+        mograph_blob_source_skeleton(h, parents.as_mut_ptr(), s, offsets.as_mut_ptr(), 3 * s)
+    };
+    assert_eq!(st, MographStatus::Ok);
+    assert_eq!(parents[0], -1);
+    assert!(parents[1..]
+        .iter()
+        .enumerate()
+        .all(|(j, p)| (*p as usize) <= j));
+
+    // A one-segment path: frames 100..=160 of the first take.
+    let j = unsafe { mograph_blob_joints(h) } as usize;
+    let mut start = vec![0f32; 3 * j];
+    let mut end = vec![0f32; 3 * j];
+    assert_eq!(
+        unsafe { mograph_blob_pose(h, 100, start.as_mut_ptr(), 3 * j) },
+        MographStatus::Ok
+    );
+    assert_eq!(
+        unsafe { mograph_blob_pose(h, 160, end.as_mut_ptr(), 3 * j) },
+        MographStatus::Ok
+    );
+    let mut path: MographPath = unsafe { std::mem::zeroed() };
+    path.segments[0].first = 100;
+    path.segments[0].last = 160;
+    path.count = 1;
+    let need = unsafe { mograph_rotation_restore_arena_bytes(h, &path) };
+    assert!(need > 0);
+    let mut arena = vec![0u8; need];
+    let frames = 61;
+    let mut rot = vec![0f32; frames * 4 * s];
+    let mut tr = vec![0f32; frames * 3 * slots];
+    let st = unsafe {
+        mograph_restore_rotations(
+            h,
+            &path,
+            start.as_ptr(),
+            end.as_ptr(),
+            3 * j,
+            std::ptr::null(),
+            std::ptr::null(),
+            0,
+            std::ptr::null(),
+            arena.as_mut_ptr(),
+            arena.len(),
+            rot.as_mut_ptr(),
+            rot.len(),
+            tr.as_mut_ptr(),
+            tr.len(),
+        )
+    };
+    assert_eq!(st, MographStatus::Ok);
+    // With no jump and the natural length, the rotations are the database's.
+    let blob = mograph_runtime::Blob::open(&bytes).unwrap();
+    let view = blob.rotations().unwrap();
+    for f in 0..frames {
+        for q in 1..s {
+            let want = view.rotation(100 + f, q).unwrap();
+            let got = &rot[(f * s + q) * 4..(f * s + q) * 4 + 4];
+            let d: f32 = want.iter().zip(got).map(|(a, b)| a * b).sum();
+            assert!(d.abs() > 1.0 - 1e-6, "frame {f} joint {q}");
+        }
+    }
+    // A rotations buffer that is not whole quaternions is a status, not a crash.
+    let st = unsafe {
+        mograph_restore_rotations(
+            h,
+            &path,
+            start.as_ptr(),
+            end.as_ptr(),
+            3 * j,
+            std::ptr::null(),
+            std::ptr::null(),
+            0,
+            std::ptr::null(),
+            arena.as_mut_ptr(),
+            arena.len(),
+            rot.as_mut_ptr(),
+            rot.len() - 1,
+            tr.as_mut_ptr(),
+            tr.len(),
+        )
+    };
+    assert_eq!(st, MographStatus::BadLength);
+}
