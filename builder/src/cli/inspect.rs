@@ -143,6 +143,24 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
         "  {} bytes ({:.1} per frame), pose step {:.4} mm",
         s.bytes, s.bytes_per_frame, s.pose_step_mm
     );
+    if let Some(r) = blob.rotations() {
+        let sk = r.skeleton();
+        let animated: Vec<&str> = (0..sk.animated_joints())
+            .filter_map(|k| sk.animated_joint(k).and_then(|j| sk.name(j)))
+            .collect();
+        println!(
+            "  rotations: {} source joints (root {}), 48-bit smallest-three, {} translation{} per frame{}",
+            r.joints(),
+            sk.name(0).unwrap_or("?"),
+            r.translation_slots(),
+            if r.translation_slots() == 1 { "" } else { "s" },
+            if animated.is_empty() {
+                String::new()
+            } else {
+                format!(" (animated: {})", animated.join(", "))
+            }
+        );
+    }
     if !s.penalty_curve.is_empty() {
         let pts: Vec<String> = s
             .penalty_curve
