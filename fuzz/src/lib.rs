@@ -548,6 +548,21 @@ pub fn exercise_accessors(blob: &Blob) {
     }
     let _ = blob.penalty_curve().iter().count();
     let _ = blob.section_sizes().count();
+    if let Some(r) = blob.rotations() {
+        let sk = r.skeleton();
+        for j in 0..r.joints() + 2 {
+            let _ = (sk.name(j), sk.parent(j), sk.offset(j), sk.channel_count(j));
+            let _ = (sk.channel(j, 0), sk.channel(j, 7), sk.canonical_source(j));
+            let _ = (sk.animated_joint(j), sk.animated_slot(j));
+        }
+        let mut q = [[0.0f32; 4]; 64];
+        for f in 0..blob.frames() + 2 {
+            let _ = (r.frame(f, &mut q), r.rotation(f, usize::MAX));
+            for k in 0..r.translation_slots() + 1 {
+                let _ = r.translation(f, k);
+            }
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------
