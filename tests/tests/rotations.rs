@@ -210,8 +210,8 @@ fn jumping_results(blob: &Blob, restore: RestoreOptions) -> Vec<query::Motion> {
 
 /// In the frames around every jump (from 3 before the junction to 3 past the 10-frame
 /// blend), no joint turns faster than the 99.9th percentile of all joints' angular speeds
-/// between consecutive database frames; against each joint's own 99.9th percentile the
-/// bound is 1.2x, the most the retiming may speed a clip up.
+/// between consecutive database frames, nor, at the database's pace (the retiming's
+/// speed-up divided out), faster than its own 99.9th percentile.
 #[test]
 fn angular_velocity_across_jumps_stays_within_the_data() {
     let bytes = graph_with_rotations();
@@ -242,7 +242,7 @@ fn angular_velocity_across_jumps_stays_within_the_data() {
         .collect();
     let results = jumping_results(&blob, RestoreOptions::default());
     let mut jumps = 0;
-    let (mut worst_ratio, mut worst_joint_ratio) = (0.0f64, 0.0f64);
+    let (mut worst_ratio, mut worst_joint_ratio, mut worst_paced) = (0.0f64, 0.0f64, 0.0f64);
     for m in &results {
         let q = m.rotations.as_ref().unwrap();
         let frames = q.len() / n;
@@ -261,21 +261,27 @@ fn angular_velocity_across_jumps_stays_within_the_data() {
                     let w = qangle(q[f * n + j], q[(f + 1) * n + j]) * fps;
                     worst_ratio = worst_ratio.max(w / p999_all);
                     worst_joint_ratio = worst_joint_ratio.max(w / p999[j].max(1e-6));
+                    // At the database's own pace (retiming plays the clip `step` x faster).
+                    worst_paced = worst_paced.max(w / step / p999[j].max(1e-6));
                 }
             }
         }
     }
     eprintln!(
         "{} results, {jumps} jumps; peak angular speed across a jump: {:.2} x the data's \
-         99.9th percentile over all joints ({p999_all:.2} rad/s), {:.2} x the same joint's",
+         99.9th percentile over all joints ({p999_all:.2} rad/s), {:.2} x the same joint's \
+         ({:.3} x at the database's pace, undoing the retiming)",
         results.len(),
         worst_ratio,
-        worst_joint_ratio
+        worst_joint_ratio,
+        worst_paced
     );
     assert!(jumps >= 5, "too few jumps to test: {jumps}");
     assert!(worst_ratio <= 1.0, "{worst_ratio}");
-    // Per joint, retiming alone may play a clip up to 20% faster (speed_tolerance).
+    // Per joint, retiming alone may play a clip up to 20% faster (speed_tolerance); at the
+    // database's pace no joint passes its own 99.9th percentile.
     assert!(worst_joint_ratio <= 1.2, "{worst_joint_ratio}");
+    assert!(worst_paced <= 1.0, "{worst_paced}");
 }
 
 /// Mean, 99th percentile and max of `d`.
@@ -453,4 +459,30 @@ fn bandai_namco_round_trip_and_fk() {
     );
     assert!(worst_pos < 1e-3, "{worst_pos}");
     assert!(mean < 0.015 && max < 0.1, "{mean} {max}");
+}
+
+/// Rotations are kept only on one shared skeleton: the bundled CMU folder mixes two
+/// releases, so by default there are none (with the reason), and `--rotations` is an error.
+#[test]
+fn mixed_skeletons_have_no_rotations() {
+    let mut opts = mograph::pipeline::BuildOptions {
+        fps: Some(30.0),
+        ..Default::default()
+    };
+    let db = mograph::pipeline::load(&[bundled()], &opts).unwrap();
+    assert!(db.rotations.is_none());
+    let why = db.rotations_note.unwrap();
+    assert!(why.contains("different skeletons"), "{why}");
+    opts.rotations = Some(true);
+    let err = mograph::pipeline::load(&[bundled()], &opts)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.starts_with("--rotations: ") && err.contains("different skeletons"),
+        "{err}"
+    );
+    opts.rotations = Some(false);
+    let db = mograph::pipeline::load(&[bundled().join("131_01.bvh")], &opts).unwrap();
+    assert!(db.rotations.is_none() && db.rotations_note.is_none());
 }
