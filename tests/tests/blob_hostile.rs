@@ -32,6 +32,48 @@ fn exercise(blob: &Blob) {
         let mut q = [[0.0f32; 4]; 64];
         for f in 0..blob.frames() + 2 {
             let _ = (r.root(f), r.frame(f, &mut q), r.rotation(f, 0));
+            for k in 0..r.translation_slots() + 1 {
+                let _ = r.translation(f, k);
+            }
+        }
+        // A rotation restore over a jump between the two ends of the database.
+        use mograph_runtime::search::{PathPlan, Segment};
+        let n = blob.frames() as u32;
+        if n >= 4 {
+            let mut plan = PathPlan::default();
+            plan.segments[0] = Segment {
+                first: 0,
+                last: n / 2 - 1,
+            };
+            plan.segments[1] = Segment {
+                first: n / 2,
+                last: n - 1,
+            };
+            plan.count = 2;
+            let mut start = vec![[0.0f32; 3]; blob.joints()];
+            let _ = blob.pose(0, &mut start);
+            let mut rot = vec![[0.0f32; 4]; 12 * r.joints()];
+            let mut tr = vec![[0.0f32; 3]; 12 * r.translation_slots()];
+            let mut arena =
+                vec![
+                    0u8;
+                    mograph_runtime::rotations::RotationRestoreJob::arena_bytes(blob, n as usize)
+                ];
+            let done = mograph_runtime::rotations::RotationRestoreJob {
+                blob,
+                plan: &plan,
+                start: &start,
+                end: Some(&start),
+                start_rotations: None,
+                end_rotations: None,
+                options: Default::default(),
+                out_rotations: &mut rot,
+                out_translations: &mut tr,
+            }
+            .run(&mut mograph_runtime::Arena::new(&mut arena));
+            if done.is_ok() {
+                assert!(rot.iter().flatten().all(|v| v.is_finite()));
+            }
         }
     }
 }
