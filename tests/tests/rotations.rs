@@ -92,6 +92,56 @@ fn fk_canonical(
         .collect()
 }
 
+/// Checks the line layout Blender's BVH importer (`io_anim_bvh`, `read_bvh`) relies on: it
+/// reads line by line, expecting `ROOT`/`JOINT name` followed by a `{` line, an `OFFSET x y z`
+/// line and a `CHANNELS n ...` line; `End Site`, `{`, `OFFSET`, `}`; then `MOTION`, a
+/// two-word `Frames: n`, a three-word `Frame Time: dt`, and one line per frame with every
+/// channel's value. Returns (joints, channels, frames).
+fn blender_layout(text: &str) -> (usize, usize, usize) {
+    let l: Vec<Vec<&str>> = text
+        .lines()
+        .map(|l| l.split_whitespace().collect::<Vec<_>>())
+        .filter(|l| !l.is_empty())
+        .collect();
+    assert_eq!(l[0], ["HIERARCHY"]);
+    let (mut i, mut depth, mut joints, mut channels) = (1, 0, 0, 0);
+    loop {
+        let t = &l[i];
+        if t[0] == "ROOT" || t[0] == "JOINT" {
+            assert_eq!(t.len(), 2, "line {i}");
+            assert_eq!(l[i + 1], ["{"]);
+            assert!(l[i + 2][0] == "OFFSET" && l[i + 2].len() == 4);
+            let c = &l[i + 3];
+            assert!(c[0] == "CHANNELS" && c[1].parse::<usize>().unwrap() == c.len() - 2);
+            channels += c.len() - 2;
+            joints += 1;
+            depth += 1;
+            i += 4;
+        } else if t[..] == ["End", "Site"] {
+            assert!(l[i + 1] == ["{"] && l[i + 2][0] == "OFFSET" && l[i + 3] == ["}"]);
+            i += 4;
+        } else {
+            assert_eq!(t[..], ["}"], "line {i}");
+            depth -= 1;
+            i += 1;
+            if depth == 0 {
+                break;
+            }
+        }
+    }
+    assert_eq!(l[i], ["MOTION"]);
+    assert!(l[i + 1].len() == 2 && l[i + 1][0] == "Frames:");
+    assert!(l[i + 2].len() == 3 && l[i + 2][..2] == ["Frame", "Time:"]);
+    let frames: usize = l[i + 1][1].parse().unwrap();
+    let rows = &l[i + 3..];
+    assert_eq!(rows.len(), frames);
+    for r in rows {
+        assert_eq!(r.len(), channels);
+        assert!(r.iter().all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)));
+    }
+    (joints, channels, frames)
+}
+
 #[test]
 fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
     let bytes = graph_with_rotations();
@@ -119,6 +169,7 @@ fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
         m.rotations.as_ref().unwrap(),
         m.translations.as_ref().unwrap(),
     );
+    assert_eq!(blender_layout(&text), (31, 96, 91));
     let back = ingest::bvh::parse(Path::new("round_trip.bvh"), &text).expect("our parser reads it");
     let orig = ingest::load_file(
         &bundled().join("131_01.bvh"),
@@ -417,6 +468,7 @@ fn bandai_namco_round_trip_and_fk() {
     let tr = m.translations.as_ref().unwrap();
     let q = m.rotations.as_ref().unwrap();
     let text = write_bvh(&BvhSkeleton::from_blob(rot.skeleton()), blob.fps(), q, tr);
+    assert_eq!(blender_layout(&text), (22, 132, 61));
     let back = ingest::bvh::parse(Path::new("bn.bvh"), &text).unwrap();
     let orig = ingest::load_file(&same[0], &opts).unwrap();
     let n = orig.skeleton.len();
