@@ -6,6 +6,7 @@
 
 pub mod atomic;
 pub mod blob;
+pub mod bvh_out;
 pub mod cli;
 pub mod eval;
 pub mod graph;
@@ -16,4 +17,5 @@ pub mod pipeline;
 pub mod progress;
 pub mod query;
 pub mod render;
+pub mod rotations;
 pub mod transition;

@@ -17,6 +17,13 @@ pub struct ResultJson {
     pub segments: Vec<(String, u32, u32)>,
     /// Frames, each a list of `[x, y, z]` per joint (metres, Y up).
     pub frames: Vec<Vec<[f32; 3]>>,
+    /// Per frame, each source joint's local rotation `[w, x, y, z]` (blobs with rotations).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotations: Option<Vec<Vec<[f32; 4]>>>,
+    /// Per frame, the source root's translation `[x, y, z]` (metres), then the local
+    /// translation of each joint in `source_animated`, with `rotations`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub translations: Option<Vec<Vec<[f32; 3]>>>,
 }
 
 /// The query as asked.
@@ -45,6 +52,15 @@ pub struct OutputJson {
     pub query: QueryJson,
     /// Results, best first.
     pub results: Vec<ResultJson>,
+    /// The source skeleton's joint names, when results carry rotations.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_joints: Option<Vec<String>>,
+    /// The source skeleton's parents (-1 for the root), with `source_joints`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_parents: Option<Vec<i32>>,
+    /// Source joints besides the root whose local translation is animated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_animated: Option<Vec<usize>>,
 }
 
 /// Builds the JSON document.
@@ -59,6 +75,24 @@ pub fn to_json(blob: &Blob, query: QueryJson, motions: &[Motion]) -> OutputJson 
             .map(|q| blob.parent(q).map(|p| p as i32).unwrap_or(-1))
             .collect(),
         query,
+        source_joints: blob.rotations().map(|r| {
+            let sk = r.skeleton();
+            (0..sk.joints())
+                .map(|q| sk.name(q).unwrap_or("?").to_string())
+                .collect()
+        }),
+        source_parents: blob.rotations().map(|r| {
+            let sk = r.skeleton();
+            (0..sk.joints())
+                .map(|q| sk.parent(q).map(|p| p as i32).unwrap_or(-1))
+                .collect()
+        }),
+        source_animated: blob.rotations().map(|r| {
+            let sk = r.skeleton();
+            (0..sk.animated_joints())
+                .filter_map(|k| sk.animated_joint(k))
+                .collect()
+        }),
         results: motions
             .iter()
             .map(|m| ResultJson {
@@ -84,6 +118,14 @@ pub fn to_json(blob: &Blob, query: QueryJson, motions: &[Motion]) -> OutputJson 
                     })
                     .collect(),
                 frames: m.frames.chunks(j).map(|f| f.to_vec()).collect(),
+                rotations: m.rotations.as_ref().and_then(|r| {
+                    let s = blob.rotations()?.joints();
+                    Some(r.chunks(s).map(|f| f.to_vec()).collect())
+                }),
+                translations: m.translations.as_ref().and_then(|t| {
+                    let k = blob.rotations()?.translation_slots();
+                    Some(t.chunks(k).map(|f| f.to_vec()).collect())
+                }),
             })
             .collect(),
     }
@@ -113,8 +155,7 @@ pub fn write(path: &Path, doc: &OutputJson) -> anyhow::Result<()> {
             s.into_bytes()
         }
         "bvh" => bail!(
-            "{}: BVH output needs joint rotations, which this graph does not carry yet; \
-             results are positions only: write .json or .csv",
+            "{}: BVH output is written by output::write_results (it needs the results' rotations)",
             path.display()
         ),
         _ => bail!(
@@ -123,4 +164,51 @@ pub fn write(path: &Path, doc: &OutputJson) -> anyhow::Result<()> {
         ),
     };
     crate::atomic::write(path, &bytes)
+}
+
+/// Writes `doc` like [`write`], or for `.bvh` one file per result on the blob's source
+/// skeleton: the best to `path`, result `r` (1-based, r > 1) to `STEM-r.bvh` beside it.
+/// Returns the files written.
+pub fn write_results(
+    path: &Path,
+    blob: &Blob,
+    doc: &OutputJson,
+    motions: &[Motion],
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ext != "bvh" {
+        write(path, doc)?;
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let Some(rot) = blob.rotations() else {
+        bail!(
+            "{}: BVH output needs joint rotations, and this graph has none (rebuild it with \
+             `mograph build --rotations` from sources that share one skeleton), or write .json or .csv",
+            path.display()
+        );
+    };
+    let sk = crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton());
+    let mut written = Vec::new();
+    for (r, m) in motions.iter().enumerate() {
+        let (Some(q), Some(root)) = (&m.rotations, &m.translations) else {
+            bail!("result {} has no rotations", r + 1);
+        };
+        let text = crate::bvh_out::write_bvh(&sk, blob.fps(), q, root);
+        let p = if r == 0 {
+            path.to_path_buf()
+        } else {
+            let stem = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("result");
+            path.with_file_name(format!("{stem}-{}.bvh", r + 1))
+        };
+        crate::atomic::write(&p, text.as_bytes())?;
+        written.push(p);
+    }
+    Ok(written)
 }

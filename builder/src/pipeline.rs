@@ -23,6 +23,9 @@ pub struct BuildOptions {
     pub index: Option<IndexOptions>,
     /// Where the blob's transition network comes from.
     pub transition: NetSource,
+    /// Source-skeleton rotations in the blob: `Some(true)` required, `Some(false)` left
+    /// out, `None` kept when every source has them on one shared skeleton.
+    pub rotations: Option<bool>,
 }
 
 /// Where the blob's transition network comes from (restore blends jumps without one).
@@ -67,6 +70,7 @@ impl Default for BuildOptions {
             skip_bad: false,
             index: Some(IndexOptions::default()),
             transition: NetSource::None,
+            rotations: None,
         }
     }
 }
@@ -85,6 +89,10 @@ pub struct LoadedDatabase {
     pub bad: Vec<IngestError>,
     /// Non-motion files passed over, with the reason.
     pub skipped: Vec<(PathBuf, String)>,
+    /// Local rotations on the source skeleton, frame for frame with `positions`.
+    pub rotations: Option<crate::blob::SourceRotations>,
+    /// Why there are no rotations, when they were not turned off.
+    pub rotations_note: Option<String>,
 }
 
 impl LoadedDatabase {
@@ -102,6 +110,7 @@ impl LoadedDatabase {
             }
             start += len;
         }
+        let lens: Vec<usize> = self.sequences.iter().map(|s| s.1).collect();
         LoadedDatabase {
             fps: self.fps,
             joints: self.joints,
@@ -109,6 +118,11 @@ impl LoadedDatabase {
             sequences,
             bad: Vec::new(),
             skipped: Vec::new(),
+            rotations: self
+                .rotations
+                .as_ref()
+                .map(|r| crate::rotations::subset(r, &lens, &keep)),
+            rotations_note: self.rotations_note.clone(),
         }
     }
 
@@ -198,9 +212,13 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
     bar.finish_and_clear();
     let mut bad = scan.errors;
     let mut motions = Vec::with_capacity(scan.motions.len());
+    let mut sources = Vec::with_capacity(scan.motions.len());
     for m in &scan.motions {
         match canonical::to_canonical(m) {
-            Ok(c) => motions.push(c),
+            Ok(c) => {
+                motions.push(c);
+                sources.push(m);
+            }
             Err(e) => bad.push(e),
         }
     }
@@ -248,13 +266,23 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
     let joints = canonical::JOINTS.len();
     let mut positions = Vec::new();
     let mut sequences = Vec::new();
-    for m in motions {
+    let mut kept = Vec::new();
+    for (m, src) in motions.into_iter().zip(sources) {
         if m.frames() == 0 {
             continue;
         }
         sequences.push((take_name(&m), m.frames()));
         positions.extend_from_slice(&m.positions);
+        kept.push(src);
     }
+    let (rotations, rotations_note) = match opts.rotations {
+        Some(false) => (None, None),
+        ask => match crate::rotations::collect(&kept) {
+            Ok(r) => (Some(r), None),
+            Err(why) if ask == Some(true) => bail!("--rotations: {why}"),
+            Err(why) => (None, Some(why)),
+        },
+    };
     Ok(LoadedDatabase {
         fps,
         joints,
@@ -262,6 +290,8 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
         sequences,
         bad,
         skipped: scan.skipped,
+        rotations,
+        rotations_note,
     })
 }
 
@@ -285,11 +315,14 @@ pub struct BuildReport {
     pub net_skipped: Option<String>,
 }
 
-/// Makes (or reads) the transition network `source` asks for.
+/// An encoded network section and what it is.
+type EncodedNet = (Vec<u8>, NetSummary);
+
+/// Makes (or reads) the transition network `source` asks for (or why `Auto` made none).
 fn transition_net(
     db: &LoadedDatabase,
     source: &NetSource,
-) -> anyhow::Result<(Option<(Vec<u8>, NetSummary)>, Option<String>)> {
+) -> anyhow::Result<(Option<EncodedNet>, Option<String>)> {
     let frames = db.positions.len() / db.joints.max(1);
     let train = match source {
         NetSource::None => return Ok((None, None)),
@@ -449,6 +482,7 @@ pub fn build_from(db: LoadedDatabase, opts: &BuildOptions) -> anyhow::Result<Bui
         arena: &[],
         transition_net: net.as_ref().map(|(b, _)| b.as_slice()),
         transition_report: report_row,
+        rotations: db.rotations.as_ref(),
     }
     .encode()?;
     timings.push(("encode", t.elapsed().as_secs_f64()));

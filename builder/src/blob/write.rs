@@ -197,6 +197,89 @@ pub struct BlobContents<'a> {
     /// Validation figures of the network (windows, linear, float, int8 error in metres,
     /// training seconds), when the builder measured them.
     pub transition_report: Option<[f32; 5]>,
+    /// Local rotations on the source skeleton, frame for frame with `positions`.
+    pub rotations: Option<&'a SourceRotations>,
+}
+
+/// The source skeleton and its per-frame local rotations, for the `rotations` and
+/// `source_skeleton` sections (layout in `mograph_runtime::blob::rotations`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SourceRotations {
+    /// Source joint names.
+    pub names: Vec<String>,
+    /// Source parents (root `None`, parents precede children).
+    pub parents: Vec<Option<usize>>,
+    /// Rest offsets from the parent, metres.
+    pub offsets: Vec<[f32; 3]>,
+    /// BVH channel codes per joint (0..=2 position, 3..=5 rotation), in file order.
+    pub channels: Vec<Vec<u8>>,
+    /// Metres per BVH file unit.
+    pub unit_m: f32,
+    /// Per canonical joint, the source joints whose midpoint it is.
+    pub canonical: Vec<(usize, usize)>,
+    /// Joints besides the root whose local translation is animated (increasing).
+    pub animated: Vec<usize>,
+    /// Local rotations `[w, x, y, z]`, `frames * joints`, frame-major.
+    pub rotations: Vec<[f32; 4]>,
+    /// Per frame, the root translation then each animated joint's local translation
+    /// (metres): `frames * (1 + animated.len())`.
+    pub translations: Vec<[f32; 3]>,
+}
+
+impl SourceRotations {
+    /// Source joints.
+    pub fn joints(&self) -> usize {
+        self.names.len()
+    }
+
+    /// The `source_skeleton` section.
+    pub fn skeleton_section(&self) -> Vec<u8> {
+        let s = self.joints();
+        let mut out = Vec::new();
+        out.extend_from_slice(&(s as u32).to_le_bytes());
+        out.extend_from_slice(&self.unit_m.to_le_bytes());
+        out.extend_from_slice(&(self.canonical.len() as u32).to_le_bytes());
+        out.extend_from_slice(&(self.animated.len() as u32).to_le_bytes());
+        for j in 0..s {
+            let p = self.parents[j].map(|p| p as u16).unwrap_or(NO_PARENT);
+            out.extend_from_slice(&p.to_le_bytes());
+            let ch = &self.channels[j];
+            out.push(ch.len() as u8);
+            out.push(0);
+            for i in 0..6 {
+                out.push(ch.get(i).copied().unwrap_or(0xff));
+            }
+            out.extend_from_slice(&[0, 0]);
+            for v in self.offsets[j] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        for &(a, b) in &self.canonical {
+            out.extend_from_slice(&(a as u16).to_le_bytes());
+            out.extend_from_slice(&(b as u16).to_le_bytes());
+        }
+        for &a in &self.animated {
+            out.extend_from_slice(&(a as u16).to_le_bytes());
+        }
+        out.extend_from_slice(&string_table(&self.names));
+        out
+    }
+
+    /// The `rotations` section.
+    pub fn rotations_section(&self) -> Vec<u8> {
+        let mut out = f32s(
+            &self
+                .translations
+                .iter()
+                .flatten()
+                .copied()
+                .collect::<Vec<_>>(),
+        );
+        for q in &self.rotations {
+            out.extend_from_slice(&mograph_runtime::blob::rotations::encode_quat(*q));
+        }
+        out
+    }
 }
 
 impl BlobContents<'_> {
@@ -253,6 +336,21 @@ impl BlobContents<'_> {
         }
         if let Some(r) = self.transition_report {
             w.section(K::TRANSITION_REPORT, f32s(&r));
+        }
+        if let Some(r) = self.rotations {
+            anyhow::ensure!(
+                r.translations.len() == frames * (1 + r.animated.len())
+                    && r.rotations.len() == frames * r.joints(),
+                "rotations cover {} frames, the positions {frames}",
+                r.rotations.len() / r.joints().max(1)
+            );
+            anyhow::ensure!(
+                r.canonical.len() == joints,
+                "canonical mapping has {} joints, the positions {joints}",
+                r.canonical.len()
+            );
+            w.section(K::ROTATIONS, r.rotations_section());
+            w.section(K::SOURCE_SKELETON, r.skeleton_section());
         }
         let (clusters, code_bits) = match self.index {
             Some(ix) => {
@@ -327,6 +425,26 @@ pub fn tiny_example() -> Vec<u8> {
         }
         offsets.push(targets.len() as u32);
     }
+    // Source rotations on the same 3-joint figure: a slow turn per joint.
+    let frames: usize = lens.iter().sum();
+    let rotations = SourceRotations {
+        names: names.clone(),
+        parents: parents.to_vec(),
+        offsets: vec![[0.0; 3], [0.1, -0.4, 0.0], [0.0, 0.6, -0.05]],
+        channels: vec![vec![0, 1, 2, 5, 4, 3], vec![5, 4, 3], vec![5, 4, 3]],
+        unit_m: 0.01,
+        canonical: vec![(0, 0), (1, 1), (2, 2)],
+        animated: vec![2],
+        rotations: (0..frames * 3)
+            .map(|i| {
+                let a = i as f32 * 0.01;
+                [a.cos(), 0.0, a.sin(), 0.0]
+            })
+            .collect(),
+        translations: (0..frames)
+            .flat_map(|f| [positions[f * 3], [0.0, 0.6, -0.05 + 0.001 * f as f32]])
+            .collect(),
+    };
     BlobContents {
         fps: 30.0,
         joint_names: &names,
@@ -348,6 +466,7 @@ pub fn tiny_example() -> Vec<u8> {
         arena: &[],
         transition_net: None,
         transition_report: None,
+        rotations: Some(&rotations),
     }
     .encode()
     .unwrap()
@@ -396,6 +515,28 @@ mod tests {
         assert!((p[1][0] - (t + 0.1)).abs() <= step);
         assert!((p[2][1] - (1.5 + 0.01 * t.sin())).abs() <= step);
         assert!(blob.pose(75, &mut p).is_none());
+        let rot = blob.rotations().unwrap();
+        assert_eq!(rot.joints(), 3);
+        assert_eq!(rot.skeleton().name(1), Some("Knee"));
+        assert_eq!(rot.skeleton().parent(2), Some(0));
+        assert_eq!(rot.skeleton().channel(0, 3), Some(5));
+        assert_eq!(rot.skeleton().canonical_source(2), Some((2, 2)));
+        assert_eq!(rot.root(50).unwrap(), p_root(50));
+        let q = rot.rotation(50, 1).unwrap();
+        let a = (50 * 3 + 1) as f32 * 0.01;
+        assert!((q[0] - a.cos()).abs() < 1e-4 && (q[2] - a.sin()).abs() < 1e-4);
+        assert!(rot.rotation(75, 0).is_none() && rot.rotation(0, 3).is_none());
+        assert_eq!(rot.translation_slots(), 2);
+        assert_eq!(rot.skeleton().animated_joint(0), Some(2));
+        assert_eq!(rot.skeleton().animated_slot(2), Some(0));
+        assert_eq!(rot.translation(10, 1).unwrap(), [0.0, 0.6, -0.05 + 0.01]);
+        assert!(rot.translation(10, 2).is_none());
+    }
+
+    fn p_root(f: usize) -> [f32; 3] {
+        let (s, k) = if f < 45 { (0, f) } else { (1, f - 45) };
+        let t = k as f32 * 0.05 + s as f32;
+        [t, 0.9, 0.1 * s as f32]
     }
 
     #[test]

@@ -37,7 +37,7 @@ pub struct PredictArgs {
     /// How jumps are bridged.
     #[arg(long, value_enum, default_value_t = TransitionArg::Auto)]
     pub transition: TransitionArg,
-    /// Output file (.json or .csv).
+    /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
 }
@@ -62,13 +62,16 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         },
         ..Default::default()
     };
-    let motions = query::predict(
+    // The last observed frame's rotations, when its file is on the blob's source skeleton.
+    let last_rot = query::load_rotations(&blob, &a.history);
+    let motions = query::predict_with(
         &blob,
         &history,
         horizon,
         a.k,
         options,
         a.transition.restore_options(),
+        last_rot.as_deref(),
     )?;
     anyhow::ensure!(
         !motions.is_empty(),
@@ -92,7 +95,8 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         },
         &motions,
     );
-    output::write(&a.out, &doc)?;
-    println!("wrote {}", a.out.display());
+    for p in output::write_results(&a.out, &blob, &doc, &motions)? {
+        println!("wrote {}", p.display());
+    }
     Ok(())
 }

@@ -75,6 +75,7 @@ fn encode(r: &BuildReport, index: Option<&IndexContents>) -> anyhow::Result<Vec<
         arena: &[],
         transition_net: None,
         transition_report: None,
+        rotations: None,
     }
     .encode()
 }

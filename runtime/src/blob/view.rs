@@ -4,6 +4,7 @@ use super::{
     edge_kind,
     header::{Header, SectionKind as K},
     le::LeSlice,
+    rotations::RotationsView,
     validate::{read_header, required, section},
     NO_PARENT,
 };
@@ -22,7 +23,7 @@ pub struct StrTab<'a> {
 }
 
 impl<'a> StrTab<'a> {
-    fn parse(bytes: &'a [u8], kind: K, count: usize) -> Result<Self, BlobError> {
+    pub(super) fn parse(bytes: &'a [u8], kind: K, count: usize) -> Result<Self, BlobError> {
         let bad = |index: usize, what| BlobError::Invalid {
             kind,
             index: index as u32,
@@ -155,6 +156,7 @@ pub struct Blob<'a> {
     penalty_curve: LeSlice<'a, f32>,
     index: Option<IndexView<'a>>,
     transition_net: Option<TransitionNet<'a>>,
+    rotations: Option<RotationsView<'a>>,
     bytes: &'a [u8],
 }
 
@@ -285,6 +287,7 @@ impl<'a> Blob<'a> {
                 .unwrap_or_else(LeSlice::empty),
             index: None,
             transition_net: None,
+            rotations: RotationsView::open(bytes, h)?,
             header: header.clone(),
             bytes,
         };
@@ -785,6 +788,11 @@ impl<'a> Blob<'a> {
     /// The penalty-reduction curve of transition selection (may be empty).
     pub fn penalty_curve(&self) -> LeSlice<'a, f32> {
         self.penalty_curve
+    }
+
+    /// Local joint rotations of the source skeleton, when the blob has them.
+    pub fn rotations(&self) -> Option<&RotationsView<'a>> {
+        self.rotations.as_ref()
     }
 
     /// The pose-search index, when the blob has one.
