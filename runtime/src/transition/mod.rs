@@ -19,8 +19,9 @@
 //! Weights are int8, symmetric, one f32 scale per output channel: per row of `A` (output node)
 //! and per column of `W` (output feature). Activations are f32 and every dot product is
 //! accumulated in f32 in a fixed order (increasing input index, one accumulator per output
-//! element), then multiplied by its scale. Only `+ - * /`, `libm::tanhf`, `libm::sqrtf` and
-//! `libm::cos` are used: all IEEE-exact or software, with no fused multiply-add, so the same bytes
+//! element), then multiplied by its scale. `tanh` is a rational function ([`tanh`]). Only
+//! `+ - * /`, `libm::sqrtf` and `libm::cos` are used: all IEEE-exact or software, with no fused
+//! multiply-add, so the same bytes
 //! give the same bits on x86-64, wasm32 and thumbv7em (the stated tolerance is 1e-6 m; the host
 //! golden test checks 1e-6 m).
 //!
@@ -52,7 +53,7 @@
 
 mod math;
 
-pub use math::{dct_basis, gap_weight, Facing};
+pub use math::{dct_basis, gap_weight, tanh, Facing};
 
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::SectionKind;
@@ -409,14 +410,20 @@ impl<'a> TransitionNet<'a> {
                 out.copy_from_slice(&facing.to_local(p));
             }
         }
-        // C[node][k] = sum_t basis[k][t] x[t][node]
-        for (node, row) in cin.chunks_exact_mut(l).enumerate() {
-            for (coef, b) in row.iter_mut().zip(basis.chunks_exact(t)) {
-                let mut acc = 0.0f32;
-                for (bt, xt) in b.iter().zip(x.chunks_exact(n)) {
-                    acc += bt * xt.get(node).copied().unwrap_or(0.0);
+        // C[node][k] = sum_t basis[k][t] x[t][node], accumulated over increasing t into `hw`
+        // (k-major, so the node loop is innermost and contiguous), then transposed.
+        let ct = hw.get_mut(..l * n).unwrap_or(&mut []);
+        ct.fill(0.0);
+        for (acc_row, b) in ct.chunks_exact_mut(n).zip(basis.chunks_exact(t)) {
+            for (&bt, xt) in b.iter().zip(x.chunks_exact(n)) {
+                for (acc, xv) in acc_row.iter_mut().zip(xt) {
+                    *acc += bt * xv;
                 }
-                *coef = acc;
+            }
+        }
+        for (node, row) in cin.chunks_exact_mut(l).enumerate() {
+            for (k, coef) in row.iter_mut().enumerate() {
+                *coef = ct.get(k * n + node).copied().unwrap_or(0.0);
             }
         }
 
@@ -437,7 +444,7 @@ impl<'a> TransitionNet<'a> {
             tanh_all(branch, n * s.hidden);
             graph_conv(&layer(2 + 2 * b)?, n, branch, hw);
             for (hv, bv) in h.iter_mut().zip(branch.iter()).take(n * s.hidden) {
-                *hv += libm::tanhf(*bv);
+                *hv += tanh(*bv);
             }
         }
         graph_conv(&layer(s.layers() - 1)?, n, h, hw);
@@ -469,26 +476,62 @@ impl<'a> TransitionNet<'a> {
 
 fn tanh_all(v: &mut [f32], len: usize) {
     for x in v.iter_mut().take(len) {
-        *x = libm::tanhf(*x);
+        *x = tanh(*x);
     }
 }
 
 /// `buf (n x fin) <- A (buf W) + b`, in place (`buf` rows are re-strided from `fin` to `fout`);
 /// `hw` is scratch of at least `n * fout`. Each output accumulates over its inputs in increasing
-/// order (the loop over outputs is innermost, so it vectorizes without reassociating).
+/// order, one accumulator per output element (the loops over outputs are innermost, so they
+/// vectorize without reassociating). Each int8 row of `W` is widened to f32 once per call, not
+/// once per node; the sums are the same.
 fn graph_conv(layer: &Layer, n: usize, buf: &mut [f32], hw: &mut [f32]) {
     let (fin, fout) = (layer.fin, layer.fout);
     let (Some(input), Some(hw)) = (buf.get(..n * fin), hw.get_mut(..n * fout)) else {
         return;
     };
-    for (in_row, out_row) in input.chunks_exact(fin).zip(hw.chunks_exact_mut(fout)) {
-        out_row.fill(0.0);
-        for (hv, w_row) in in_row.iter().zip(layer.w.chunks_exact(fout)) {
-            for (o, &wq) in out_row.iter_mut().zip(w_row) {
-                *o += hv * wq as f32;
-            }
+    let mut wf = [0.0f32; MAX_HIDDEN];
+    let Some(wf) = wf.get_mut(..fout) else {
+        return;
+    };
+    hw.fill(0.0);
+    for (k, w_row) in layer.w.chunks_exact(fout).enumerate() {
+        for (d, &q) in wf.iter_mut().zip(w_row) {
+            *d = q as f32;
         }
-        for (j, o) in out_row.iter_mut().enumerate() {
+        // Four nodes at a time: each converted weight is loaded once for four rows.
+        let mut rows = hw.chunks_exact_mut(4 * fout);
+        let mut m = 0;
+        for block in rows.by_ref() {
+            let (r0, rest) = block.split_at_mut(fout);
+            let (r1, rest) = rest.split_at_mut(fout);
+            let (r2, r3) = rest.split_at_mut(fout);
+            let at = |i: usize| input.get(i * fin + k).copied().unwrap_or(0.0);
+            let (h0, h1, h2, h3) = (at(m), at(m + 1), at(m + 2), at(m + 3));
+            for ((((o0, o1), o2), o3), &w) in r0
+                .iter_mut()
+                .zip(r1.iter_mut())
+                .zip(r2.iter_mut())
+                .zip(r3.iter_mut())
+                .zip(wf.iter())
+            {
+                *o0 += h0 * w;
+                *o1 += h1 * w;
+                *o2 += h2 * w;
+                *o3 += h3 * w;
+            }
+            m += 4;
+        }
+        for row in rows.into_remainder().chunks_exact_mut(fout) {
+            let hv = input.get(m * fin + k).copied().unwrap_or(0.0);
+            for (o, &w) in row.iter_mut().zip(wf.iter()) {
+                *o += hv * w;
+            }
+            m += 1;
+        }
+    }
+    for row in hw.chunks_exact_mut(fout) {
+        for (j, o) in row.iter_mut().enumerate() {
             *o *= f32_at(layer.w_scale, j);
         }
     }
