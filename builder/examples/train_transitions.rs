@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 struct Args {
     /// Mocap files or folders.
     inputs: Vec<PathBuf>,
-    /// Hold out every N-th take for the final evaluation.
+    /// Hold out every N-th take for the final evaluation (0: none, train on everything).
     #[arg(long, default_value_t = 5)]
     every: usize,
     /// Training time budget in minutes.
@@ -46,6 +46,27 @@ struct Args {
     /// Write the encoded section here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Held-out takes (files, folders or @list.txt); without it every `--every`-th input take
+    /// is held out.
+    #[arg(long, num_args = 1..)]
+    test: Vec<PathBuf>,
+    /// Write the trained float weights here (JSON), to quantize again without retraining.
+    #[arg(long)]
+    save_float: Option<PathBuf>,
+    /// Calibration windows (from the training takes) for the int8 rounding.
+    #[arg(long, default_value_t = 2048)]
+    calib: usize,
+    /// int8 rounding, one letter per step: g error-compensating (GPTQ), m clipping scale by
+    /// weighted error, b bias correction, o act order, r refit A, f aim at the float network's
+    /// own activations (refits W too); empty: round to nearest.
+    #[arg(long, default_value = "gmbrf")]
+    quant: String,
+    /// Other roundings (`;`-separated `--quant` values) to report against float too.
+    #[arg(long, default_value = "")]
+    compare: String,
+    /// Skip training: read the float weights from this JSON file (`--save-float`'s output).
+    #[arg(long)]
+    load_float: Option<PathBuf>,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -65,7 +86,33 @@ fn main() -> anyhow::Result<()> {
         db.positions.len() / db.joints,
         t0.elapsed().as_secs_f64()
     );
-    let split = transition::split_by_sequence(&db.positions, &db.sequences, db.joints, a.every);
+    let split = if a.test.is_empty() {
+        transition::split_by_sequence(&db.positions, &db.sequences, db.joints, a.every)
+    } else {
+        let test = pipeline::load(
+            &a.test,
+            &BuildOptions {
+                fps: Some(a.fps),
+                skip_bad: true,
+                ..Default::default()
+            },
+        )?;
+        anyhow::ensure!(
+            test.joints == db.joints,
+            "held-out takes have another skeleton"
+        );
+        transition::Split {
+            train_positions: db.positions.clone(),
+            train_sequences: db.sequences.clone(),
+            test_positions: test.positions,
+            test_sequences: test.sequences,
+        }
+    };
+    eprintln!(
+        "{} training takes, {} held-out takes",
+        split.train_sequences.len(),
+        split.test_sequences.len()
+    );
     let d = TrainOptions::default();
     let opts = TrainOptions {
         missing: a.missing.unwrap_or(d.missing),
@@ -80,53 +127,129 @@ fn main() -> anyhow::Result<()> {
         time_budget: Some(Duration::from_secs_f64(a.minutes * 60.0)),
         ..d
     };
-    let trained = transition::train(
+    let (net, seconds) = if let Some(path) = &a.load_float {
+        let net = transition::FloatNet::from_json(&std::fs::read_to_string(path)?)?;
+        eprintln!(
+            "read float weights from {}, shape {:?}",
+            path.display(),
+            net.shape
+        );
+        (net, 0.0)
+    } else {
+        let trained = transition::train(
+            &split.train_positions,
+            &split.train_sequences,
+            db.joints,
+            &opts,
+        )?;
+        let r = &trained.report;
+        eprintln!(
+            "trained {} steps ({} epochs) on {} windows in {:.1} s; validation {:.2} mm (linear {:.2} mm, {} windows of {} takes)",
+            r.steps,
+            r.epochs,
+            r.train_windows,
+            r.seconds,
+            1e3 * r.val_best,
+            1e3 * r.val_interp,
+            r.val_windows,
+            r.val_sequences
+        );
+        for (step, loss, val) in &r.history {
+            eprintln!(
+                "  step {step:6}  train loss {:.2} mm  val {:.2} mm",
+                1e3 * loss,
+                1e3 * val
+            );
+        }
+        if let Some(path) = &a.save_float {
+            std::fs::write(path, trained.net.to_json())?;
+        }
+        (trained.net, r.seconds)
+    };
+    let calib = transition::calibration_coefs(
+        &net,
         &split.train_positions,
         &split.train_sequences,
         db.joints,
-        &opts,
-    )?;
-    let r = &trained.report;
-    eprintln!(
-        "trained {} steps ({} epochs) on {} windows in {:.1} s; validation {:.2} mm (linear {:.2} mm, {} windows of {} takes)",
-        r.steps,
-        r.epochs,
-        r.train_windows,
-        r.seconds,
-        1e3 * r.val_best,
-        1e3 * r.val_interp,
-        r.val_windows,
-        r.val_sequences
+        a.calib,
     );
-    for (step, loss, val) in &r.history {
+    let quant = |flags: &str| {
+        let t1 = Instant::now();
+        let q = if flags.is_empty() || calib.is_empty() {
+            transition::quantize_float(&net)
+        } else {
+            let has = |c| flags.contains(c);
+            let o = transition::CalibOptions {
+                gptq: has('g'),
+                mse_scale: has('m'),
+                bias_correction: has('b'),
+                act_order: has('o'),
+                refit_a: has('r'),
+                float_target: has('f'),
+                ..Default::default()
+            };
+            transition::quantize_calibrated(&net, &calib, &o)
+        };
         eprintln!(
-            "  step {step:6}  train loss {:.2} mm  val {:.2} mm",
-            1e3 * loss,
-            1e3 * val
+            "int8 rounding '{flags}' on {} training windows in {:.1} s",
+            calib.len(),
+            t1.elapsed().as_secs_f64()
         );
+        q
+    };
+    let have_test = !split.test_sequences.is_empty();
+    if have_test {
+        for flags in a.compare.split(';').filter(|f| *f != a.quant) {
+            let r = transition::evaluate(
+                &net,
+                &quant(flags),
+                &split.test_positions,
+                &split.test_sequences,
+                db.joints,
+                opts.stride,
+            )?;
+            eprintln!(
+                "  int8 '{flags}': {:.3} mm, {:+.2}% vs float ({:.3} mm), max diff {:.2} mm",
+                1e3 * r.int8,
+                100.0 * (r.int8 / r.float - 1.0),
+                1e3 * r.float,
+                1e3 * r.max_float_int8_diff
+            );
+        }
     }
-    let q = transition::quantize(&trained);
+    let q = quant(&a.quant);
+    if let Some(out) = &a.out {
+        std::fs::write(out, transition::encode_section(&q))?;
+        eprintln!("wrote {}", out.display());
+    }
+    if !have_test {
+        eprintln!("no held-out takes: nothing to evaluate");
+        return Ok(());
+    }
     let report = transition::evaluate(
-        &trained.net,
+        &net,
         &q,
         &split.test_positions,
         &split.test_sequences,
         db.joints,
         opts.stride,
     )?;
-    let title = a
-        .inputs
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
+    let names = |v: &[PathBuf]| {
+        v.iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let title = if a.test.is_empty() {
+        names(&a.inputs)
+    } else {
+        format!(
+            "trained on {}, held out {}",
+            names(&a.inputs),
+            names(&a.test)
+        )
+    };
     println!("{}", report.markdown(&title));
-    println!(
-        "training wall time {:.1} s; shape {:?}",
-        r.seconds, trained.net.shape
-    );
-    if let Some(out) = a.out {
-        std::fs::write(&out, transition::encode_section(&q))?;
-    }
+    println!("training wall time {:.1} s; shape {:?}", seconds, net.shape);
     Ok(())
 }

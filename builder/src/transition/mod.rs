@@ -6,10 +6,13 @@
 //! - [`model`]: the burn model and its training ([`train`]);
 //! - [`reference`]: the float network as plain Rust (the same math as the runtime's int8 one);
 //! - [`quantize`]: int8 per output channel and the section encoder;
+//! - [`calibrate`]: the same int8 format, rounded with calibration windows (GPTQ, clipping,
+//!   bias correction);
 //! - [`eval`]: zero velocity, linear interpolation, float and int8 on held-out windows.
 //!
 //! Shapes, layout and arithmetic are documented in `mograph_runtime::transition`.
 
+pub mod calibrate;
 pub mod data;
 pub mod eval;
 #[cfg(feature = "train")]
@@ -20,11 +23,12 @@ pub mod reference;
 #[cfg(all(test, feature = "train"))]
 mod tests;
 
+pub use calibrate::{calibration_coefs, quantize_calibrated, CalibOptions};
 pub use data::{split_by_sequence, Split};
 pub use eval::{evaluate, EvalReport};
 #[cfg(feature = "train")]
 pub use model::train;
-pub use quantize::{encode_section, quantize, QuantizedNet};
+pub use quantize::{encode_section, quantize, quantize_float, QuantizedNet};
 pub use reference::{FloatLayer, FloatNet};
 
 use std::time::Duration;
@@ -78,7 +82,7 @@ impl Default for TrainOptions {
             missing: 10,
             context: 10,
             dct_keep: 20,
-            hidden: 96,
+            hidden: 64,
             blocks: 2,
             epochs: 50,
             batch: 64,
