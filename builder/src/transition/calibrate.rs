@@ -540,3 +540,95 @@ pub fn quantize_calibrated(
         layers: out,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::{self, BuildOptions};
+    use crate::transition::data::split_by_sequence;
+    use crate::transition::quantize::quantize_float;
+    use mograph_runtime::transition::NetShape;
+    use std::path::PathBuf;
+
+    /// A random float network with the training initialization's scales.
+    fn random_net(shape: NetShape, seed: u64) -> FloatNet {
+        let mut state = seed | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let n = shape.nodes();
+        let layers = (0..shape.layers())
+            .map(|l| {
+                let (fin, fout) = shape.layer_dims(l);
+                let gain = if l == 0 { 0.3 } else { 1.0 };
+                let (ba, bw) = ((3.0 / n as f32).sqrt(), gain * (3.0 / fin as f32).sqrt());
+                FloatLayer {
+                    a: (0..n * n).map(|_| ba * next()).collect(),
+                    w: (0..fin * fout).map(|_| bw * next()).collect(),
+                    b: (0..fout).map(|_| 0.1 * next()).collect(),
+                }
+            })
+            .collect();
+        FloatNet { shape, layers }
+    }
+
+    /// Calibrated rounding (on training takes) is closer to float than round to nearest on
+    /// held-out takes, and the JSON form round-trips.
+    #[test]
+    fn calibrated_int8_beats_round_to_nearest() {
+        let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../data/cmu"));
+        let db = pipeline::load(
+            &[dir],
+            &BuildOptions {
+                fps: Some(30.0),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let shape = NetShape {
+            joints: db.joints,
+            context: 10,
+            missing: 10,
+            dct_keep: 20,
+            hidden: 16,
+            blocks: 1,
+            root: 0,
+            left_hip: 4,
+            right_hip: 1,
+        };
+        let net = random_net(shape, 5);
+        assert_eq!(FloatNet::from_json(&net.to_json()).unwrap(), net);
+        let split = split_by_sequence(&db.positions, &db.sequences, db.joints, 5);
+        let calib = calibration_coefs(
+            &net,
+            &split.train_positions,
+            &split.train_sequences,
+            db.joints,
+            300,
+        );
+        let held = calibration_coefs(
+            &net,
+            &split.test_positions,
+            &split.test_sequences,
+            db.joints,
+            100,
+        );
+        assert!(!calib.is_empty() && !held.is_empty());
+        let err = |q: &QuantizedNet| -> f64 {
+            let deq = q.dequantized();
+            held.iter()
+                .map(|c| {
+                    let (f, g) = (net.forward_coefs(c), deq.forward_coefs(c));
+                    f.iter().zip(&g).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>()
+                })
+                .sum()
+        };
+        let rtn = err(&quantize_float(&net));
+        let cal = err(&quantize_calibrated(&net, &calib, &CalibOptions::default()));
+        eprintln!("held-out squared error: calibrated {cal}, round to nearest {rtn}");
+        assert!(cal < 0.5 * rtn, "calibrated {cal} vs round to nearest {rtn}");
+    }
+}
