@@ -64,6 +64,10 @@ struct Args {
     /// Other roundings (`;`-separated `--quant` values) to report against float too.
     #[arg(long, default_value = "")]
     compare: String,
+    /// Write 256 held-out windows here (world positions, f32 little-endian, frame-major, each
+    /// `(2 context + missing) x joints x 3`), for `cargo bench -p mograph-runtime`.
+    #[arg(long)]
+    save_windows: Option<PathBuf>,
     /// Skip training: read the float weights from this JSON file (`--save-float`'s output).
     #[arg(long)]
     load_float: Option<PathBuf>,
@@ -225,6 +229,22 @@ fn main() -> anyhow::Result<()> {
     if !have_test {
         eprintln!("no held-out takes: nothing to evaluate");
         return Ok(());
+    }
+    if let Some(path) = &a.save_windows {
+        let t = net.shape.window();
+        let starts = transition::data::window_starts(&split.test_sequences, t, opts.stride);
+        let keep = starts.len().min(256);
+        let mut bytes = Vec::new();
+        for i in 0..keep {
+            let s0 = starts[i * starts.len() / keep];
+            for p in &split.test_positions[s0 * db.joints..(s0 + t) * db.joints] {
+                for v in p {
+                    bytes.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+        std::fs::write(path, bytes)?;
+        eprintln!("wrote {keep} held-out windows to {}", path.display());
     }
     let report = transition::evaluate(
         &net,

@@ -4,8 +4,10 @@
 //! MOGRAPH_TRANSITION_NET=/work/nets/bn.mgtn cargo bench -p mograph-runtime --bench transition
 //! ```
 //! The section is the file `train_transitions --out` writes (default path `/work/nets/bn.mgtn`).
-//! Without it the bench says so and measures nothing. The window is a walking-like motion of the
-//! section's joint count (the arithmetic does not depend on the values, only `tanh` branches do).
+//! Without it the bench says so and measures nothing. Windows: held-out windows from
+//! `train_transitions --save-windows` (`MOGRAPH_TRANSITION_WINDOWS`, default
+//! `/work/nets/bn-windows.bin`), cycled one per iteration; without that file, a synthetic
+//! walking-like window.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use mograph_runtime::transition::TransitionNet;
@@ -36,17 +38,44 @@ fn bench(c: &mut Criterion) {
     };
     let net = TransitionNet::parse(&bytes).expect("a valid transition section");
     let s = net.shape();
-    let base = window(s.joints, s.window());
+    let per = s.window() * s.joints;
+    let wpath = std::env::var("MOGRAPH_TRANSITION_WINDOWS")
+        .unwrap_or_else(|_| "/work/nets/bn-windows.bin".to_string());
+    let real: Vec<[f32; 3]> = std::fs::read(&wpath)
+        .map(|b| {
+            b.chunks_exact(12)
+                .map(|c| {
+                    let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+                    [f(0), f(4), f(8)]
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let windows: Vec<&[[f32; 3]]> = if real.len() >= per {
+        eprintln!("{wpath}: {} held-out windows", real.len() / per);
+        real.chunks_exact(per).collect()
+    } else {
+        eprintln!("{wpath}: not found, timing a synthetic window");
+        Vec::new()
+    };
+    let synthetic = window(s.joints, s.window());
+    let windows = if windows.is_empty() {
+        vec![&synthetic[..]]
+    } else {
+        windows
+    };
     let mut buf = vec![0u8; net.arena_bytes()];
     eprintln!(
         "{path}: {} bytes, shape {s:?}, arena {} bytes",
         bytes.len(),
         net.arena_bytes()
     );
-    let mut w = base.clone();
+    let mut w = synthetic.clone();
+    let mut next = 0usize;
     c.bench_function("transition fill (one clip)", |b| {
         b.iter(|| {
-            w.copy_from_slice(&base);
+            w.copy_from_slice(windows[next % windows.len()]);
+            next += 1;
             net.fill(black_box(&mut w), s.joints, &mut Arena::new(&mut buf))
                 .expect("fill");
             black_box(&w);

@@ -622,13 +622,19 @@ mod tests {
             held.iter()
                 .map(|c| {
                     let (f, g) = (net.forward_coefs(c), deq.forward_coefs(c));
-                    f.iter().zip(&g).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>()
+                    f.iter()
+                        .zip(&g)
+                        .map(|(a, b)| ((a - b) as f64).powi(2))
+                        .sum::<f64>()
                 })
                 .sum()
         };
         let rtn = err(&quantize_float(&net));
         let cal = err(&quantize_calibrated(&net, &calib, &CalibOptions::default()));
         eprintln!("held-out squared error: calibrated {cal}, round to nearest {rtn}");
-        assert!(cal < 0.5 * rtn, "calibrated {cal} vs round to nearest {rtn}");
+        assert!(
+            cal < 0.5 * rtn,
+            "calibrated {cal} vs round to nearest {rtn}"
+        );
     }
 }
