@@ -1,9 +1,14 @@
-//! Trains the transition network on a mocap folder, holds out every `--every`-th take, and prints
-//! the held-out comparison as a markdown table.
+//! Trains the transition network on mocap takes, rounds it to int8 with calibration windows
+//! from the training takes, evaluates both on held-out takes (every `--every`-th input take, or
+//! the `--test` takes) and prints the comparison as a markdown table.
 //!
 //! ```text
-//! cargo run --release -p mograph --example train_transitions -- \
-//!     /work/shared/data/bandai-namco-research --every 5 --minutes 9
+//! cargo run --release -p mograph --features train --example train_transitions -- \
+//!     @bn_train.txt --test @bn_test.txt --minutes 8 --save-float bn-float.json --out bn.mgtn
+//! # re-round the saved float weights without training:
+//! ... train_transitions -- @bn_train.txt --test @bn_test.txt --load-float bn-float.json --out bn.mgtn
+//! # everything for training (no evaluation):
+//! ... train_transitions -- data/cmu-expmap --every 0 --out cmu-expmap.mgtn
 //! ```
 
 use clap::Parser;
