@@ -376,11 +376,23 @@ fn train_net(db: &LoadedDatabase, o: &TrainOptions) -> anyhow::Result<(Vec<u8>, 
     use crate::transition;
     let trained = transition::train(&db.positions, &db.sequences, db.joints, o)
         .context("training the transition network")?;
-    let q = transition::quantize(&trained);
-    let bytes = transition::encode_section(&q);
-    // The validation takes training held out (the same split), float against int8.
+    // The validation takes training held out (the same split), float against int8; the
+    // int8 rounding is calibrated on windows of the training takes only.
     let val =
         transition::split_by_sequence(&db.positions, &db.sequences, db.joints, o.val_every.max(2));
+    let calib = transition::calibration_coefs(
+        &trained.net,
+        &val.train_positions,
+        &val.train_sequences,
+        db.joints,
+        2048,
+    );
+    let q = if calib.is_empty() {
+        transition::quantize_float(&trained.net)
+    } else {
+        transition::quantize_calibrated(&trained.net, &calib, &transition::CalibOptions::default())
+    };
+    let bytes = transition::encode_section(&q);
     let validation = transition::evaluate(
         &trained.net,
         &q,
