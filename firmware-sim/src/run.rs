@@ -256,7 +256,13 @@ fn completions<W: Write, C: Clock>(
 ) -> Result<(), Failure> {
     let j = blob.joints();
     let options = config::completion_options();
-    let _ = writeln!(cx.out, "TRANSITIONS blend");
+    // Restore runs with the default `Transition::Auto`: the blob's network when it has one.
+    let how = if blob.transition_net().is_some() {
+        "network"
+    } else {
+        "blend"
+    };
+    let _ = writeln!(cx.out, "TRANSITIONS {how}");
     let mut start = [[0.0f32; 3]; MAX_JOINTS];
     let mut end = [[0.0f32; 3]; MAX_JOINTS];
     for (q, cq) in COMPLETIONS.iter().enumerate() {

@@ -289,7 +289,10 @@ fn expected_lines(blob: &Blob) -> Vec<String> {
     let mut end = vec![[0.0f32; 3]; MAX_JOINTS];
     let options = config::completion_options();
     // Until the transition network lands (branch `net`), restore blends the jumps.
-    out.push("TRANSITIONS blend".into());
+    out.push(format!(
+        "TRANSITIONS {}",
+        if has_net { "network" } else { "blend" }
+    ));
     for (q, cq) in COMPLETIONS.iter().enumerate() {
         let v = 10 + 2 * q as u32;
         queries::pose(blob, queries::frame(blob, cq.start).unwrap(), v, &mut start).unwrap();
@@ -358,6 +361,10 @@ fn firmware_answers_equal_the_native_runtime_bit_for_bit() {
     let bytes = blob_bytes();
     let blob = Blob::open(bytes).unwrap();
     assert!(blob.frames() >= 20_000, "{} frames", blob.frames());
+    assert!(
+        blob.transition_net().is_some(),
+        "the firmware blob carries the transition network"
+    );
     let run = good_run();
     let b = &run.records("BLOB")[0];
     assert_eq!(b[1], bytes.len().to_string());
