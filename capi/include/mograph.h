@@ -159,6 +159,9 @@ typedef struct MographPredictionOptions {
   float max_overlap;
   // Finished paths kept for the diversity pass.
   uint32_t finished;
+  // Futures are picked from the `spread_pool * K` cheapest by farthest-point selection
+  // on their end poses (0: the K cheapest that do not overlap; <= 65535).
+  uint32_t spread_pool;
 } MographPredictionOptions;
 
 // Options of a restore (every field 4 bytes).
@@ -169,6 +172,9 @@ typedef struct MographRestoreOptions {
   float smooth_sigma;
   // Smoothing kernel radius in frames (at most 16).
   uint32_t smooth_radius;
+  // How jumps are bridged: 0 the blob's transition network when it has one (else the
+  // blend), 1 the network (an error without one), 2 the blend.
+  uint32_t transition;
 } MographRestoreOptions;
 
 // Caller-side storage that always fits a [`MographBlob`] (checked at compile time).
