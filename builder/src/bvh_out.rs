@@ -11,6 +11,7 @@
 
 use crate::ingest::skeleton::{quat_to_mat, Mat3};
 use mograph_runtime::blob::SourceSkeleton;
+use mograph_runtime::Blob;
 use std::fmt::Write;
 
 /// The source skeleton as plain vectors (from a blob's `source_skeleton` section).
@@ -32,15 +33,33 @@ pub struct BvhSkeleton {
 }
 
 impl BvhSkeleton {
-    /// Copies a blob's source skeleton.
+    /// Copies a blob's source skeleton, with the rest offsets of set 0 (the first take's).
     pub fn from_blob(s: &SourceSkeleton) -> BvhSkeleton {
+        Self::with_offset_set(s, 0)
+    }
+
+    /// Copies a blob's source skeleton with the rest offsets of the take that holds
+    /// database frame `frame` (a result's BVH uses its first segment's take); set 0 when
+    /// the frame is past the end.
+    pub fn for_frame(blob: &Blob, frame: u32) -> Option<BvhSkeleton> {
+        let rot = blob.rotations()?;
+        let set = blob.rest_offset_set(frame).unwrap_or(0);
+        Some(Self::with_offset_set(rot.skeleton(), set))
+    }
+
+    /// Copies a blob's source skeleton with the rest offsets of set `set` (set 0 when
+    /// there is no such set).
+    pub fn with_offset_set(s: &SourceSkeleton, set: usize) -> BvhSkeleton {
         let n = s.joints();
+        let set = if set < s.offset_sets() { set } else { 0 };
         BvhSkeleton {
             names: (0..n)
                 .map(|j| s.name(j).unwrap_or("joint").to_string())
                 .collect(),
             parents: (0..n).map(|j| s.parent(j)).collect(),
-            offsets: (0..n).map(|j| s.offset(j).unwrap_or([0.0; 3])).collect(),
+            offsets: (0..n)
+                .map(|j| s.offset_in(set, j).unwrap_or([0.0; 3]))
+                .collect(),
             channels: (0..n)
                 .map(|j| {
                     (0..s.channel_count(j).unwrap_or(0))

@@ -191,12 +191,15 @@ pub fn write_results(
             path.display()
         );
     };
-    let sk = crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton());
     let mut written = Vec::new();
     for (r, m) in motions.iter().enumerate() {
         let (Some(q), Some(root)) = (&m.rotations, &m.translations) else {
             bail!("result {} has no rotations", r + 1);
         };
+        // The rest offsets of the first segment's take (its performer's skeleton).
+        let first = m.plan.segments().first().map_or(0, |s| s.first);
+        let sk = crate::bvh_out::BvhSkeleton::for_frame(blob, first)
+            .unwrap_or_else(|| crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton()));
         let text = crate::bvh_out::write_bvh(&sk, blob.fps(), q, root);
         let p = if r == 0 {
             path.to_path_buf()

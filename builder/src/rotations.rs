@@ -1,15 +1,16 @@
 //! Gathering the source skeleton's local rotations for the blob's `rotations` section.
 //!
 //! Rotations are kept only when every source has rotation channels and all sources share
-//! one skeleton: the same joint names, parents and channel layout, and rest offsets within
-//! [`OFFSET_TOLERANCE_M`] (one performer's skeleton: a rotation track is meaningless on
-//! bones of other lengths).
+//! one hierarchy: the same joint names, parents, channel layout and file unit. Rest offsets
+//! may differ (several performers): each distinct set (within [`OFFSET_TOLERANCE_M`]) is
+//! stored once and every take names its set, so a rotation track is always played on the
+//! bones it was captured with.
 
 use crate::blob::SourceRotations;
 use crate::ingest::skeleton::{mat_mul, mat_vec, quat_to_mat, transpose, Mat3};
 use crate::ingest::{canonical, Motion};
 
-/// Largest rest-offset difference, metres, for two sources to count as one skeleton.
+/// Largest rest-offset difference, metres, for two sources to share one offset set.
 pub const OFFSET_TOLERANCE_M: f32 = 1e-4;
 
 /// A joint with position channels whose local translation leaves its rest offset by more
@@ -81,7 +82,8 @@ pub fn collect(sources: &[&Motion]) -> Result<SourceRotations, String> {
     let mut out = SourceRotations {
         names: sk.names.clone(),
         parents: sk.parents.clone(),
-        offsets: sk.offsets.clone(),
+        offsets: Vec::new(),
+        take_sets: Vec::with_capacity(sources.len()),
         channels,
         unit_m,
         canonical,
@@ -94,21 +96,37 @@ pub fn collect(sources: &[&Motion]) -> Result<SourceRotations, String> {
         let (Some(rot), Some(root)) = (&m.rotations, &m.root_translation) else {
             return Err(format!("{} has no rotation channels", m.source.display()));
         };
+        let (ch, unit) = layout(m);
         let same = m.skeleton.names == out.names
             && m.skeleton.parents == out.parents
-            && layout(m).0 == out.channels
-            && m.skeleton.offsets.iter().zip(&out.offsets).all(|(a, b)| {
-                a.iter()
-                    .zip(b)
-                    .all(|(x, y)| (x - y).abs() <= OFFSET_TOLERANCE_M)
-            });
+            && ch == out.channels
+            && unit == out.unit_m;
         if !same {
             return Err(format!(
-                "{} and {} have different skeletons",
+                "{} and {} have different hierarchies (joint names, parents, channels or unit)",
                 first.source.display(),
                 m.source.display()
             ));
         }
+        let close = |set: &Vec<[f32; 3]>| {
+            m.skeleton.offsets.len() == set.len()
+                && m.skeleton.offsets.iter().zip(set).all(|(a, b)| {
+                    a.iter()
+                        .zip(b)
+                        .all(|(x, y)| (x - y).abs() <= OFFSET_TOLERANCE_M)
+                })
+        };
+        let set = match out.offsets.iter().position(close) {
+            Some(i) => i,
+            None => {
+                out.offsets.push(m.skeleton.offsets.clone());
+                out.offsets.len() - 1
+            }
+        };
+        if set > u16::MAX as usize {
+            return Err("more than 65,535 distinct rest-offset sets".into());
+        }
+        out.take_sets.push(set);
         let frames = m.frames();
         if rot.len() != frames * out.names.len() || root.len() != frames {
             return Err(format!(
@@ -124,11 +142,10 @@ pub fn collect(sources: &[&Motion]) -> Result<SourceRotations, String> {
     out.animated = (1..n)
         .filter(|&j| {
             out.channels[j].iter().any(|c| *c < 3)
-                && locals.iter().any(|l| {
+                && locals.iter().zip(&out.take_sets).any(|(l, &set)| {
+                    let rest = out.offsets[set][j];
                     l.chunks(n).any(|fr| {
-                        (0..3).any(|k| {
-                            (fr[j][k] - out.offsets[j][k] as f64).abs() > ANIMATED_TOLERANCE_M
-                        })
+                        (0..3).any(|k| (fr[j][k] - rest[k] as f64).abs() > ANIMATED_TOLERANCE_M)
                     })
                 })
         })
@@ -156,9 +173,11 @@ pub fn subset(
     let s = r.joints();
     let t = 1 + r.animated.len();
     let mut out = r.clone_skeleton();
+    out.take_sets.clear();
     let mut start = 0;
     for (i, len) in lens.iter().enumerate() {
         if keep(i) {
+            out.take_sets.push(r.take_sets[i]);
             out.rotations
                 .extend_from_slice(&r.rotations[start * s..(start + len) * s]);
             out.translations
@@ -166,16 +185,33 @@ pub fn subset(
         }
         start += len;
     }
+    // Only the offset sets the kept takes use, in first-use order.
+    let mut used: Vec<usize> = Vec::new();
+    for t in out.take_sets.iter_mut() {
+        *t = match used.iter().position(|u| u == t) {
+            Some(i) => i,
+            None => {
+                used.push(*t);
+                used.len() - 1
+            }
+        };
+    }
+    if used.is_empty() {
+        out.offsets.truncate(1);
+    } else {
+        out.offsets = used.iter().map(|&u| r.offsets[u].clone()).collect();
+    }
     out
 }
 
 impl SourceRotations {
-    /// The skeleton without any frames.
+    /// The skeleton (every offset set, every take's set) without any frames.
     pub fn clone_skeleton(&self) -> SourceRotations {
         SourceRotations {
             names: self.names.clone(),
             parents: self.parents.clone(),
             offsets: self.offsets.clone(),
+            take_sets: self.take_sets.clone(),
             channels: self.channels.clone(),
             unit_m: self.unit_m,
             canonical: self.canonical.clone(),

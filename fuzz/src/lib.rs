@@ -554,10 +554,13 @@ pub fn exercise_accessors(blob: &Blob) {
             let _ = (sk.name(j), sk.parent(j), sk.offset(j), sk.channel_count(j));
             let _ = (sk.channel(j, 0), sk.channel(j, 7), sk.canonical_source(j));
             let _ = (sk.animated_joint(j), sk.animated_slot(j));
+            let _ = (sk.offset_in(sk.offset_sets(), j), sk.offset_in(1, j));
+            let _ = sk.take_offset_set(j);
         }
         let mut q = [[0.0f32; 4]; 64];
         for f in 0..blob.frames() + 2 {
             let _ = (r.frame(f, &mut q), r.rotation(f, usize::MAX));
+            let _ = blob.rest_offset_set(f as u32);
             for k in 0..r.translation_slots() + 1 {
                 let _ = r.translation(f, k);
             }

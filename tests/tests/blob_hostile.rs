@@ -28,10 +28,17 @@ fn exercise(blob: &Blob) {
                 let _ = sk.channel(j, i);
             }
             let _ = sk.canonical_source(j);
+            for set in 0..sk.offset_sets() + 2 {
+                let _ = sk.offset_in(set, j);
+            }
+        }
+        for t in 0..blob.sequence_count() + 2 {
+            let _ = sk.take_offset_set(t);
         }
         let mut q = [[0.0f32; 4]; 64];
         for f in 0..blob.frames() + 2 {
             let _ = (r.root(f), r.frame(f, &mut q), r.rotation(f, 0));
+            let _ = blob.rest_offset_set(f as u32);
             for k in 0..r.translation_slots() + 1 {
                 let _ = r.translation(f, k);
             }

@@ -206,8 +206,11 @@ pub struct SourceRotations {
     pub names: Vec<String>,
     /// Source parents (root `None`, parents precede children).
     pub parents: Vec<Option<usize>>,
-    /// Rest offsets from the parent, metres.
-    pub offsets: Vec<[f32; 3]>,
+    /// Rest offsets from the parent, metres: one set per distinct skeleton (performer),
+    /// at least one.
+    pub offsets: Vec<Vec<[f32; 3]>>,
+    /// Per take (in storage order), the index of its set in `offsets`.
+    pub take_sets: Vec<usize>,
     /// BVH channel codes per joint (0..=2 position, 3..=5 rotation), in file order.
     pub channels: Vec<Vec<u8>>,
     /// Metres per BVH file unit.
@@ -237,6 +240,8 @@ impl SourceRotations {
         out.extend_from_slice(&self.unit_m.to_le_bytes());
         out.extend_from_slice(&(self.canonical.len() as u32).to_le_bytes());
         out.extend_from_slice(&(self.animated.len() as u32).to_le_bytes());
+        out.extend_from_slice(&(self.offsets.len() as u32).to_le_bytes());
+        out.extend_from_slice(&(self.take_sets.len() as u32).to_le_bytes());
         for j in 0..s {
             let p = self.parents[j].map(|p| p as u16).unwrap_or(NO_PARENT);
             out.extend_from_slice(&p.to_le_bytes());
@@ -247,7 +252,12 @@ impl SourceRotations {
                 out.push(ch.get(i).copied().unwrap_or(0xff));
             }
             out.extend_from_slice(&[0, 0]);
-            for v in self.offsets[j] {
+            for v in self.offsets[0][j] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        for set in &self.offsets[1..] {
+            for v in set.iter().flatten() {
                 out.extend_from_slice(&v.to_le_bytes());
             }
         }
@@ -257,6 +267,9 @@ impl SourceRotations {
         }
         for &a in &self.animated {
             out.extend_from_slice(&(a as u16).to_le_bytes());
+        }
+        for &t in &self.take_sets {
+            out.extend_from_slice(&(t as u16).to_le_bytes());
         }
         out.extend_from_slice(&string_table(&self.names));
         out
@@ -337,6 +350,16 @@ impl BlobContents<'_> {
                     && r.rotations.len() == frames * r.joints(),
                 "rotations cover {} frames, the positions {frames}",
                 r.rotations.len() / r.joints().max(1)
+            );
+            anyhow::ensure!(
+                r.take_sets.len() == self.sequences.len()
+                    && !r.offsets.is_empty()
+                    && r.offsets.len() <= u16::MAX as usize
+                    && r.offsets.iter().all(|o| o.len() == r.joints())
+                    && r.take_sets.iter().all(|t| *t < r.offsets.len()),
+                "rest-offset sets do not match the {} takes and {} joints",
+                self.sequences.len(),
+                r.joints()
             );
             anyhow::ensure!(
                 r.canonical.len() == joints,
@@ -424,7 +447,12 @@ pub fn tiny_example() -> Vec<u8> {
     let rotations = SourceRotations {
         names: names.clone(),
         parents: parents.to_vec(),
-        offsets: vec![[0.0; 3], [0.1, -0.4, 0.0], [0.0, 0.6, -0.05]],
+        // Two performers: the second take's thigh is 2 cm longer.
+        offsets: vec![
+            vec![[0.0; 3], [0.1, -0.4, 0.0], [0.0, 0.6, -0.05]],
+            vec![[0.0; 3], [0.1, -0.42, 0.0], [0.0, 0.6, -0.05]],
+        ],
+        take_sets: vec![0, 1],
         channels: vec![vec![0, 1, 2, 5, 4, 3], vec![5, 4, 3], vec![5, 4, 3]],
         unit_m: 0.01,
         canonical: vec![(0, 0), (1, 1), (2, 2)],
@@ -524,6 +552,23 @@ mod tests {
         assert_eq!(rot.skeleton().animated_slot(2), Some(0));
         assert_eq!(rot.translation(10, 1).unwrap(), [0.0, 0.6, -0.05 + 0.01]);
         assert!(rot.translation(10, 2).is_none());
+        // Per-take rest offsets: take 1 uses the second set.
+        let sk = rot.skeleton();
+        assert_eq!(sk.offset_sets(), 2);
+        assert_eq!(
+            (sk.take_offset_set(0), sk.take_offset_set(1)),
+            (Some(0), Some(1))
+        );
+        assert_eq!(sk.take_offset_set(2), None);
+        assert_eq!(sk.offset_in(0, 1), Some([0.1, -0.4, 0.0]));
+        assert_eq!(sk.offset_in(1, 1), Some([0.1, -0.42, 0.0]));
+        assert_eq!(sk.offset_in(2, 1), None);
+        assert_eq!(sk.offset_in(1, 3), None);
+        assert_eq!(
+            (blob.rest_offset_set(44), blob.rest_offset_set(45)),
+            (Some(0), Some(1))
+        );
+        assert_eq!(blob.rest_offset_set(75), None);
     }
 
     fn p_root(f: usize) -> [f32; 3] {

@@ -116,8 +116,10 @@ pub fn print_report(r: &pipeline::BuildReport) {
     );
     match (&r.db.rotations, &r.db.rotations_note) {
         (Some(rot), _) => println!(
-            "rotations: {} source joints, 6 bytes per joint per frame",
-            rot.joints()
+            "rotations: {} source joints, 6 bytes per joint per frame, {} rest-offset set{}",
+            rot.joints(),
+            rot.offsets.len(),
+            if rot.offsets.len() == 1 { "" } else { "s" }
         ),
         (None, Some(why)) => println!("no rotations section: {why}"),
         (None, None) => {}

@@ -149,9 +149,11 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
             .filter_map(|k| sk.animated_joint(k).and_then(|j| sk.name(j)))
             .collect();
         println!(
-            "  rotations: {} source joints (root {}), 48-bit smallest-three, {} translation{} per frame{}",
+            "  rotations: {} source joints (root {}), {} rest-offset set{}, 48-bit smallest-three, {} translation{} per frame{}",
             r.joints(),
             sk.name(0).unwrap_or("?"),
+            sk.offset_sets(),
+            if sk.offset_sets() == 1 { "" } else { "s" },
             r.translation_slots(),
             if r.translation_slots() == 1 { "" } else { "s" },
             if animated.is_empty() {

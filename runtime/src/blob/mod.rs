@@ -42,7 +42,7 @@ pub const SCHEMA: &str = "mgb1;joint_parents:u16;joint_names:strtab;sequence_nam
 sequences:u32x4(first_frame,frames,first_node,nodes);root:f32x3;poses:i16x3(root-relative);\
 node_frames:u32;node_seq:u32;edge_offsets:u32;edge_targets:u32;edge_costs:f32;edge_kinds:u8;penalty_curve:f32;\
 cluster_centres:u32;cluster_offsets:u32;cluster_members:u32;cluster_codes:u64;itq_mean:f32;itq_proj:f32;\
-rotations?:f32x3(root)+smallest3_u48(local);source_skeleton?:u32x4+24B/joint+u16x2/canonical+strtab";
+rotations?:f32x3(root)+smallest3_u48(local);source_skeleton?:u32x6+24B/joint+f32x3/joint/extra_offset_set+u16x2/canonical+u16/animated+u16/take+strtab";
 
 /// FNV-1a of [`SCHEMA`], computed at compile time.
 pub const SCHEMA_HASH: u32 = fnv1a(SCHEMA.as_bytes());

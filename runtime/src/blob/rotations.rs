@@ -6,14 +6,17 @@
 //!   u32 S (source joints, 1..=MAX_JOINTS)   f32 unit_m (metres per BVH file unit)
 //!   u32 C (= header joints)                 u32 X (joints besides the root whose local
 //!                                                  translation is animated, < S)
+//!   u32 K (rest-offset sets, 1..=max(T, 1))  u32 T (= header sequences)
 //!   S records of 24 bytes:
 //!     u16 parent (NO_PARENT for joint 0; otherwise < its own index)
 //!     u8  channel count n (<= 6)   u8 0
 //!     6 x u8 channel codes, n used (0..=2 X/Y/Z position, 3..=5 X/Y/Z rotation), rest 0xff
 //!     2 x u8 0
-//!     3 x f32 rest offset from the parent, metres
+//!     3 x f32 rest offset from the parent, metres (offset set 0)
+//!   (K - 1) x S x 3 x f32: rest offsets of sets 1..K, metres
 //!   C x (u16 a, u16 b): canonical joint c is the midpoint of source joints a and b
 //!   X x u16: the animated joints, strictly increasing, each in 1..S
+//!   T x u16: the rest-offset set of each take (< K)
 //!   string table of the S joint names (as `joint_names`)
 //! rotations:
 //!   frames x (1 + X) x 3 x f32   root (joint 0) translation, then the X animated joints'
@@ -22,8 +25,11 @@
 //! ```
 //! Every other joint's local translation is its rest offset (Bandai Namco files animate
 //! `Hips` under a still `joint_Root` through position channels: such joints are listed).
-//! ```text
-//! ```
+//!
+//! Every take shares one hierarchy (joint names, parents, channel layout); the rest
+//! offsets may differ between takes (several performers), so each take names one of the
+//! K distinct offset sets. The rotations themselves are per frame and need no offsets;
+//! a result's BVH is written with the rest offsets of its first segment's take.
 //!
 //! **Smallest-three in 48 bits** (little-endian `u48`): bits 0..45 hold the three
 //! components other than the largest-magnitude one, in index order, 15 bits each
@@ -128,6 +134,9 @@ pub struct SourceSkeleton<'a> {
     joints: usize,
     unit_m: f32,
     records: &'a [u8],
+    extra_offsets: LeSlice<'a, f32>,
+    offset_sets: usize,
+    take_sets: LeSlice<'a, u16>,
     mapping: LeSlice<'a, u16>,
     animated: LeSlice<'a, u16>,
     names: StrTab<'a>,
@@ -150,7 +159,7 @@ fn u32_at(b: &[u8], at: usize) -> Option<u32> {
 }
 
 impl<'a> SourceSkeleton<'a> {
-    fn parse(bytes: &'a [u8], canonical: usize) -> Result<Self, BlobError> {
+    fn parse(bytes: &'a [u8], canonical: usize, takes: usize) -> Result<Self, BlobError> {
         let k = K::SOURCE_SKELETON;
         let s = u32_at(bytes, 0).ok_or(bad(k, 0, "truncated"))? as usize;
         if s == 0 || s > super::MAX_JOINTS {
@@ -174,22 +183,70 @@ impl<'a> SourceSkeleton<'a> {
                 "more animated joints than joints besides the root",
             ));
         }
-        // s <= 64 and c <= 64: these products are small.
-        let rec_end = 16usize.saturating_add(s.saturating_mul(JOINT_RECORD_BYTES));
-        let map_end = rec_end.saturating_add(c.saturating_mul(4));
+        let sets = u32_at(bytes, 16).ok_or(bad(k, 0, "truncated"))? as usize;
+        let t = u32_at(bytes, 20).ok_or(bad(k, 0, "truncated"))? as usize;
+        if t != takes {
+            return Err(bad(k, 0, "take count differs from the header"));
+        }
+        if sets == 0 || sets > takes.max(1) {
+            return Err(BlobError::Count {
+                what: "rest-offset sets",
+            });
+        }
+        // s <= 64 and c <= 64; sets <= takes, and every product is checked against the
+        // section's length by the slicing below (saturating sums past it fail).
+        let rec_end = 24usize.saturating_add(s.saturating_mul(JOINT_RECORD_BYTES));
+        let extra_end = rec_end.saturating_add(
+            (sets.saturating_sub(1))
+                .saturating_mul(s)
+                .saturating_mul(12),
+        );
+        let map_end = extra_end.saturating_add(c.saturating_mul(4));
         let anim_end = map_end.saturating_add(x.saturating_mul(2));
-        let records = bytes.get(16..rec_end).ok_or(bad(k, 0, "truncated"))?;
-        let mapping = LeSlice::new(bytes.get(rec_end..map_end).ok_or(bad(k, 0, "truncated"))?);
+        let take_end = anim_end.saturating_add(t.saturating_mul(2));
+        let records = bytes.get(24..rec_end).ok_or(bad(k, 0, "truncated"))?;
+        let extra_offsets = LeSlice::new(bytes.get(rec_end..extra_end).ok_or(bad(
+            k,
+            0,
+            "truncated",
+        ))?);
+        let mapping = LeSlice::new(
+            bytes
+                .get(extra_end..map_end)
+                .ok_or(bad(k, 0, "truncated"))?,
+        );
         let animated = LeSlice::new(bytes.get(map_end..anim_end).ok_or(bad(k, 0, "truncated"))?);
-        let names = StrTab::parse(bytes.get(anim_end..).unwrap_or(&[]), k, s)?;
+        let take_sets = LeSlice::new(bytes.get(anim_end..take_end).ok_or(bad(
+            k,
+            0,
+            "truncated",
+        ))?);
+        let names = StrTab::parse(bytes.get(take_end..).unwrap_or(&[]), k, s)?;
         let sk = SourceSkeleton {
             joints: s,
             unit_m,
             records,
+            extra_offsets,
+            offset_sets: sets,
+            take_sets,
             mapping,
             animated,
             names,
         };
+        for (i, v) in sk.take_sets.iter().enumerate() {
+            if v as usize >= sets {
+                return Err(bad(k, i, "take's rest-offset set past the last set"));
+            }
+        }
+        for (i, v) in sk.extra_offsets.iter().enumerate() {
+            if !(v.is_finite() && v.abs() <= MAX_COORD) {
+                return Err(bad(
+                    k,
+                    (i / 3).checked_rem(s).unwrap_or(0),
+                    "rest offset not finite or past 1e6 m",
+                ));
+            }
+        }
         let mut prev = 0u16;
         for (i, a) in sk.animated.iter().enumerate() {
             if a <= prev || a as usize >= s {
@@ -278,10 +335,41 @@ impl<'a> SourceSkeleton<'a> {
         self.record(j)?.get(i.checked_add(4)?).copied()
     }
 
-    /// Rest offset of joint `j` from its parent, metres.
+    /// Rest offset of joint `j` from its parent in offset set 0 (the first take's),
+    /// metres.
     pub fn offset(&self, j: usize) -> Option<[f32; 3]> {
         let r = self.record(j)?;
         Some([f32_at(r, 12)?, f32_at(r, 16)?, f32_at(r, 20)?])
+    }
+
+    /// Distinct rest-offset sets (one per performer's skeleton; at least 1).
+    pub fn offset_sets(&self) -> usize {
+        self.offset_sets
+    }
+
+    /// Rest offset of joint `j` in offset set `set`, metres.
+    pub fn offset_in(&self, set: usize, j: usize) -> Option<[f32; 3]> {
+        if set == 0 {
+            return self.offset(j);
+        }
+        if j >= self.joints {
+            return None;
+        }
+        let b = set
+            .checked_sub(1)?
+            .checked_mul(self.joints)?
+            .checked_add(j)?
+            .checked_mul(3)?;
+        Some([
+            self.extra_offsets.get(b)?,
+            self.extra_offsets.get(b.checked_add(1)?)?,
+            self.extra_offsets.get(b.checked_add(2)?)?,
+        ])
+    }
+
+    /// The rest-offset set of take `take` (`None` past the last take).
+    pub fn take_offset_set(&self, take: usize) -> Option<usize> {
+        self.take_sets.get(take).map(usize::from)
     }
 
     /// Joints besides the root whose local translation is animated.
@@ -333,7 +421,7 @@ impl<'a> RotationsView<'a> {
                 })
             }
         };
-        let skeleton = SourceSkeleton::parse(skel, h.joints as usize)?;
+        let skeleton = SourceSkeleton::parse(skel, h.joints as usize, h.sequences as usize)?;
         let frames = h.frames as u64;
         let s = skeleton.joints as u64;
         let per_frame = (skeleton.animated.len() as u64).saturating_add(1);

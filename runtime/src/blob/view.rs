@@ -743,6 +743,15 @@ impl<'a> Blob<'a> {
         self.rotations.as_ref()
     }
 
+    /// The rest-offset set of the take holding global frame `f` (`None` without rotations
+    /// or past the last frame): a result's BVH uses its first segment's.
+    pub fn rest_offset_set(&self, f: u32) -> Option<usize> {
+        let seq = self.sequence_of_frame(f)?;
+        self.rotations()?
+            .skeleton()
+            .take_offset_set(seq.index as usize)
+    }
+
     /// The pose-search index, when the blob has one.
     pub fn index(&self) -> Option<&IndexView<'a>> {
         self.index.as_ref()
