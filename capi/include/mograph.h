@@ -416,7 +416,8 @@ uint32_t mograph_blob_source_joints(const struct MographBlob *h);
 uint32_t mograph_blob_translation_slots(const struct MographBlob *h);
 
 // Writes the source skeleton: `parents[0..source_joints]` (-1 for the root) and
-// `offsets[0..3 * source_joints]` (rest offset from the parent, metres). Either output
+// `offsets[0..3 * source_joints]` (rest offset from the parent, metres, of the first
+// take; see [`mograph_blob_rest_offsets`] for the others). Either output
 // may be NULL to skip it.
 //
 // # Safety
@@ -427,6 +428,18 @@ enum MographStatus mograph_blob_source_skeleton(const struct MographBlob *h,
                                                 size_t parents_cap,
                                                 float *offsets,
                                                 size_t offsets_cap);
+
+// Writes `offsets[0..3 * source_joints]`: the rest offsets (metres) of the take that
+// holds database frame `frame`. Takes of different performers share one hierarchy but
+// may have their own bone lengths; a result is drawn on its first segment's take's
+// (`path.segments[0].first`). [`mograph_blob_source_skeleton`] gives the first take's.
+//
+// # Safety
+// `h` is NULL or a handle; `offsets` is NULL or `offsets_cap` writable floats.
+enum MographStatus mograph_blob_rest_offsets(const struct MographBlob *h,
+                                             uint32_t frame,
+                                             float *offsets,
+                                             size_t offsets_cap);
 
 // Arena bytes [`mograph_restore_rotations`] needs for `path` (0 for NULL or a blob
 // without rotations).

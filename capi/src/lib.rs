@@ -1089,7 +1089,8 @@ pub unsafe extern "C" fn mograph_blob_translation_slots(h: *const MographBlob) -
 }
 
 /// Writes the source skeleton: `parents[0..source_joints]` (-1 for the root) and
-/// `offsets[0..3 * source_joints]` (rest offset from the parent, metres). Either output
+/// `offsets[0..3 * source_joints]` (rest offset from the parent, metres, of the first
+/// take; see [`mograph_blob_rest_offsets`] for the others). Either output
 /// may be NULL to skip it.
 ///
 /// # Safety
@@ -1121,6 +1122,36 @@ pub unsafe extern "C" fn mograph_blob_source_skeleton(
             for (j, o) in out.iter_mut().enumerate() {
                 *o = sk.offset(j).ok_or(MographStatus::OutOfRange)?;
             }
+        }
+        Ok(())
+    })())
+}
+
+/// Writes `offsets[0..3 * source_joints]`: the rest offsets (metres) of the take that
+/// holds database frame `frame`. Takes of different performers share one hierarchy but
+/// may have their own bone lengths; a result is drawn on its first segment's take's
+/// (`path.segments[0].first`). [`mograph_blob_source_skeleton`] gives the first take's.
+///
+/// # Safety
+/// `h` is NULL or a handle; `offsets` is NULL or `offsets_cap` writable floats.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_blob_rest_offsets(
+    h: *const MographBlob,
+    frame: u32,
+    offsets: *mut f32,
+    offsets_cap: usize,
+) -> MographStatus {
+    done((|| {
+        let b = unsafe { blob(h) }?;
+        let r = b.rotations().ok_or(MographStatus::BadOption)?;
+        let set = b.rest_offset_set(frame).ok_or(MographStatus::OutOfRange)?;
+        let sk = r.skeleton();
+        let out = unsafe { points_mut(offsets, offsets_cap) }?;
+        let out = out
+            .get_mut(..sk.joints())
+            .ok_or(MographStatus::OutputTooSmall)?;
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = sk.offset_in(set, j).ok_or(MographStatus::OutOfRange)?;
         }
         Ok(())
     })())

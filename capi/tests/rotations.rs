@@ -47,6 +47,20 @@ fn rotations_through_the_c_abi() {
     };
     assert_eq!(st, MographStatus::Ok);
     assert_eq!(parents[0], -1);
+    // One performer: every take's rest offsets are the first take's.
+    let mut rest = vec![0f32; 3 * s];
+    let n = unsafe { mograph_blob_frames(h) };
+    for f in [0, n - 1] {
+        let st = unsafe { mograph_blob_rest_offsets(h, f, rest.as_mut_ptr(), 3 * s) };
+        assert_eq!(st, MographStatus::Ok);
+        assert_eq!(rest, offsets);
+    }
+    let st = unsafe { mograph_blob_rest_offsets(h, n, rest.as_mut_ptr(), 3 * s) };
+    assert_eq!(st, MographStatus::OutOfRange);
+    let st = unsafe { mograph_blob_rest_offsets(h, 0, rest.as_mut_ptr(), 3 * s - 3) };
+    assert_eq!(st, MographStatus::OutputTooSmall);
+    let st = unsafe { mograph_blob_rest_offsets(h, 0, std::ptr::null_mut(), 3 * s) };
+    assert_eq!(st, MographStatus::NullPointer);
     assert!(parents[1..]
         .iter()
         .enumerate()
