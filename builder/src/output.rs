@@ -187,7 +187,7 @@ pub fn write_results(
     let Some(rot) = blob.rotations() else {
         bail!(
             "{}: BVH output needs joint rotations, and this graph has none (rebuild it with \
-             `mograph build --rotations` from sources that share one skeleton), or write .json or .csv",
+             `mograph build --rotations` from sources that share one hierarchy), or write .json or .csv",
             path.display()
         );
     };

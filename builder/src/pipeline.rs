@@ -21,7 +21,7 @@ pub struct BuildOptions {
     /// Pose-search index parameters (`None`: no index, exact search only).
     pub index: Option<IndexOptions>,
     /// Source-skeleton rotations in the blob: `Some(true)` required, `Some(false)` left
-    /// out, `None` kept when every source has them on one shared skeleton.
+    /// out, `None` kept when every source has them on one shared hierarchy.
     pub rotations: Option<bool>,
 }
 

@@ -40,7 +40,7 @@ pub struct BuildArgs {
     #[arg(long)]
     pub no_index: bool,
     /// Require the source-skeleton rotations section (default: kept when every source
-    /// has rotation channels on one shared skeleton).
+    /// has rotation channels on one shared hierarchy).
     #[arg(long, conflicts_with = "no_rotations")]
     pub rotations: bool,
     /// Leave out the rotations section.
