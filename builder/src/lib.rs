@@ -8,6 +8,7 @@ pub mod atomic;
 pub mod blob;
 pub mod bvh_out;
 pub mod cli;
+pub mod eval;
 pub mod graph;
 pub mod index;
 pub mod ingest;

@@ -11,8 +11,8 @@
 // Segments a path holds at most (jumps + 1).
 #define MOGRAPH_MAX_SEGMENTS 16
 
-// 64-bit words of a [`MographBlobStorage`] (1024 bytes).
-#define MOGRAPH_BLOB_STORAGE_WORDS 128
+// 64-bit words of a [`MographBlobStorage`] (2048 bytes).
+#define MOGRAPH_BLOB_STORAGE_WORDS 256
 
 // Result of every call that can fail. `MOGRAPH_STATUS_OK` is 0.
 typedef enum MographStatus {

@@ -1,4 +1,4 @@
-//! Host harness: builds the firmware-sized blob (`mograph build data --clusters 40`) and the
+//! Host harness: builds the firmware-sized blob (`mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn`) and the
 //! Cortex-M4F firmware (`scripts/firmware`), runs it under
 //! `qemu-system-arm -machine mps2-an386 -cpu cortex-m4`, and checks what it printed against
 //! the native runtime on the same blob, its RAM and flash against the budget, and that a
@@ -50,7 +50,7 @@ fn from_env(p: std::ffi::OsString) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
 }
 
-/// The blob: `mograph build data --clusters 40` (the CLI's own code path).
+/// The blob: `mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn` (the CLI's own code path).
 fn blob_path() -> &'static PathBuf {
     static P: OnceLock<PathBuf> = OnceLock::new();
     P.get_or_init(|| {
@@ -67,10 +67,13 @@ fn blob_path() -> &'static PathBuf {
             "data".into(),
             "--clusters".into(),
             "40".into(),
+            "--transition-net".into(),
+            "data/nets/cmu-120fps.mgtn".into(),
             "--out".into(),
             out.clone().into_os_string(),
         ]);
-        mograph::cli::run(cli).expect("mograph build data --clusters 40");
+        mograph::cli::run(cli)
+            .expect("mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn");
         out
     })
 }
@@ -286,7 +289,10 @@ fn expected_lines(blob: &Blob) -> Vec<String> {
     let mut end = vec![[0.0f32; 3]; MAX_JOINTS];
     let options = config::completion_options();
     // Until the transition network lands (branch `net`), restore blends the jumps.
-    out.push("TRANSITIONS blend".into());
+    out.push(format!(
+        "TRANSITIONS {}",
+        if has_net { "network" } else { "blend" }
+    ));
     for (q, cq) in COMPLETIONS.iter().enumerate() {
         let v = 10 + 2 * q as u32;
         queries::pose(blob, queries::frame(blob, cq.start).unwrap(), v, &mut start).unwrap();
@@ -355,6 +361,10 @@ fn firmware_answers_equal_the_native_runtime_bit_for_bit() {
     let bytes = blob_bytes();
     let blob = Blob::open(bytes).unwrap();
     assert!(blob.frames() >= 20_000, "{} frames", blob.frames());
+    assert!(
+        blob.transition_net().is_some(),
+        "the firmware blob carries the transition network"
+    );
     let run = good_run();
     let b = &run.records("BLOB")[0];
     assert_eq!(b[1], bytes.len().to_string());

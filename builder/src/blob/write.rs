@@ -194,6 +194,9 @@ pub struct BlobContents<'a> {
     pub arena: &'a [ArenaHint],
     /// The encoded int8 transition network section, when trained.
     pub transition_net: Option<&'a [u8]>,
+    /// Validation figures of the network (windows, linear, float, int8 error in metres,
+    /// training seconds), when the builder measured them.
+    pub transition_report: Option<[f32; 5]>,
     /// Local rotations on the source skeleton, frame for frame with `positions`.
     pub rotations: Option<&'a SourceRotations>,
 }
@@ -344,6 +347,9 @@ impl BlobContents<'_> {
         if let Some(net) = self.transition_net {
             w.section(K::TRANSITION_NET, net.to_vec());
         }
+        if let Some(r) = self.transition_report {
+            w.section(K::TRANSITION_REPORT, f32s(&r));
+        }
         if let Some(r) = self.rotations {
             anyhow::ensure!(
                 r.translations.len() == frames * (1 + r.animated.len())
@@ -487,6 +493,7 @@ pub fn tiny_example() -> Vec<u8> {
         index: None,
         arena: &[],
         transition_net: None,
+        transition_report: None,
         rotations: Some(&rotations),
     }
     .encode()

@@ -4,12 +4,40 @@ pub mod bench;
 pub mod build;
 pub mod complete;
 pub mod demo;
+pub mod eval;
 pub mod inspect;
 pub mod predict;
 pub mod render;
 pub mod search;
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
+use mograph_runtime::restore::{RestoreOptions, Transition};
+
+/// `--transition`: how a result's jumps are bridged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum TransitionArg {
+    /// The blob's transition network when it has one, else the blend.
+    #[default]
+    Auto,
+    /// The transition network (an error when the blob has none).
+    Network,
+    /// The offset blend (the baseline).
+    Blend,
+}
+
+impl TransitionArg {
+    /// Restore options with this transition.
+    pub fn restore_options(self) -> RestoreOptions {
+        RestoreOptions {
+            transition: match self {
+                TransitionArg::Auto => Transition::Auto,
+                TransitionArg::Network => Transition::Network,
+                TransitionArg::Blend => Transition::Blend,
+            },
+            ..RestoreOptions::default()
+        }
+    }
+}
 
 /// mograph: synthesize human motion by searching a motion graph built from real mocap.
 #[derive(Parser, Debug)]
@@ -39,6 +67,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Build a graph from the bundled CMU data and show what it can do.
     Demo(demo::DemoArgs),
+    /// The paper's prediction, completion and pose-search tables on held-out data.
+    Eval(eval::EvalArgs),
 }
 
 /// Runs the parsed command line.
@@ -52,5 +82,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Eval(a) => eval::run(a),
     }
 }
