@@ -187,16 +187,19 @@ pub fn write_results(
     let Some(rot) = blob.rotations() else {
         bail!(
             "{}: BVH output needs joint rotations, and this graph has none (rebuild it with \
-             `mograph build --rotations` from sources that share one skeleton), or write .json or .csv",
+             `mograph build --rotations` from sources that share one hierarchy), or write .json or .csv",
             path.display()
         );
     };
-    let sk = crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton());
     let mut written = Vec::new();
     for (r, m) in motions.iter().enumerate() {
         let (Some(q), Some(root)) = (&m.rotations, &m.translations) else {
             bail!("result {} has no rotations", r + 1);
         };
+        // The rest offsets of the first segment's take (its performer's skeleton).
+        let first = m.plan.segments().first().map_or(0, |s| s.first);
+        let sk = crate::bvh_out::BvhSkeleton::for_frame(blob, first)
+            .unwrap_or_else(|| crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton()));
         let text = crate::bvh_out::write_bvh(&sk, blob.fps(), q, root);
         let p = if r == 0 {
             path.to_path_buf()

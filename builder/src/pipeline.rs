@@ -24,7 +24,7 @@ pub struct BuildOptions {
     /// Where the blob's transition network comes from.
     pub transition: NetSource,
     /// Source-skeleton rotations in the blob: `Some(true)` required, `Some(false)` left
-    /// out, `None` kept when every source has them on one shared skeleton.
+    /// out, `None` kept when every source has them on one shared hierarchy.
     pub rotations: Option<bool>,
 }
 

@@ -61,7 +61,7 @@ pub struct BuildArgs {
     #[arg(long, value_name = "FILE.mgtn")]
     pub save_transition_net: Option<PathBuf>,
     /// Require the source-skeleton rotations section (default: kept when every source
-    /// has rotation channels on one shared skeleton).
+    /// has rotation channels on one shared hierarchy).
     #[arg(long, conflicts_with = "no_rotations")]
     pub rotations: bool,
     /// Leave out the rotations section.
@@ -178,8 +178,10 @@ pub fn print_report(r: &pipeline::BuildReport) {
     );
     match (&r.db.rotations, &r.db.rotations_note) {
         (Some(rot), _) => println!(
-            "rotations: {} source joints, 6 bytes per joint per frame",
-            rot.joints()
+            "rotations: {} source joints, 6 bytes per joint per frame, {} rest-offset set{}",
+            rot.joints(),
+            rot.offsets.len(),
+            if rot.offsets.len() == 1 { "" } else { "s" }
         ),
         (None, Some(why)) => println!("no rotations section: {why}"),
         (None, None) => {}
