@@ -83,15 +83,26 @@ pub const SUBJECT_131: [&str; 3] = ["131_01.bvh", "131_02.bvh", "131_03.bvh"];
 /// index (queries use exact search); built once per test binary.
 pub fn graph_with_rotations() -> Vec<u8> {
     static BLOB: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
-    BLOB.get_or_init(|| {
-        let inputs: Vec<PathBuf> = SUBJECT_131.iter().map(|f| bundled().join(f)).collect();
-        let opts = BuildOptions {
-            fps: Some(30.0),
-            index: None,
-            rotations: Some(true),
-            ..Default::default()
-        };
-        pipeline::build(&inputs, &opts).expect("build").blob
-    })
-    .clone()
+    BLOB.get_or_init(|| rotations_blob(pipeline::NetSource::None))
+        .clone()
+}
+
+/// [`graph_with_rotations`] with the bundled transition network embedded, so restores
+/// bridge jumps with the network while rotations are blended.
+pub fn graph_with_rotations_and_net() -> Vec<u8> {
+    static BLOB: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BLOB.get_or_init(|| rotations_blob(pipeline::NetSource::Section(bundled_net())))
+        .clone()
+}
+
+fn rotations_blob(transition: pipeline::NetSource) -> Vec<u8> {
+    let inputs: Vec<PathBuf> = SUBJECT_131.iter().map(|f| bundled().join(f)).collect();
+    let opts = BuildOptions {
+        fps: Some(30.0),
+        index: None,
+        rotations: Some(true),
+        transition,
+        ..Default::default()
+    };
+    pipeline::build(&inputs, &opts).expect("build").blob
 }

@@ -10,10 +10,10 @@ use mograph::ingest::{self, LoadOptions};
 use mograph::query;
 use mograph_runtime::blob::rotations::MAX_ANGLE_ERROR;
 use mograph_runtime::blob::{RotationsView, SequenceRef};
-use mograph_runtime::restore::RestoreOptions;
+use mograph_runtime::restore::{RestoreOptions, Transition};
 use mograph_runtime::search::{CompletionOptions, SearchMode, Segment};
 use mograph_runtime::Blob;
-use mograph_tests::{bundled, dist, graph_with_rotations};
+use mograph_tests::{bundled, dist, graph_with_rotations, graph_with_rotations_and_net};
 use std::path::Path;
 
 /// Rotation angle between two unit quaternions (from the chord: exact for small angles).
@@ -424,7 +424,42 @@ fn stats(d: &mut [f32]) -> (f32, f32, f32) {
 }
 
 /// FK of the returned rotations on the source skeleton, mapped to the canonical joints,
-/// against the returned positions, over completions with and without jumps.
+/// against the returned positions, over completions with and without jumps, per blob and
+/// restore options; returns (mean, 99th percentile, max) in metres.
+fn fk_gap(blob: &Blob, options: RestoreOptions, label: &str) -> (f32, f32, f32) {
+    let rot = blob.rotations().unwrap();
+    let n = rot.joints();
+    let j = blob.joints();
+    let mut all = Vec::new();
+    for m in jumping_results(blob, options) {
+        let q = m.rotations.as_ref().unwrap();
+        let slots = rot.translation_slots();
+        let tr = m.translations.as_ref().unwrap();
+        let frames = tr.len() / slots;
+        for f in 0..frames {
+            let p = fk_canonical(
+                blob,
+                rot,
+                &q[f * n..(f + 1) * n],
+                &tr[f * slots..(f + 1) * slots],
+            );
+            for c in 0..j {
+                all.push(dist(p[c], m.frames[f * j + c]));
+            }
+        }
+    }
+    let (mean, p99, max) = stats(&mut all);
+    eprintln!(
+        "FK vs positions ({label}) over {} joint-frames: mean {:.2} mm, \
+         99th percentile {:.1} mm, max {:.1} mm",
+        all.len(),
+        mean * 1e3,
+        p99 * 1e3,
+        max * 1e3
+    );
+    (mean, p99, max)
+}
+
 /// The rotations are not smoothed (a clip followed without a jump comes back as stored);
 /// the positions are, by default (Gaussian, sigma 2 frames), which is most of the gap.
 /// Tolerances: default options mean 15 mm, 99th percentile 80 mm, max 250 mm (the largest
@@ -434,53 +469,47 @@ fn stats(d: &mut [f32]) -> (f32, f32, f32) {
 fn forward_kinematics_of_the_rotations_matches_the_positions() {
     let bytes = graph_with_rotations();
     let blob = Blob::open(&bytes).unwrap();
-    let rot = blob.rotations().unwrap();
-    let n = rot.joints();
-    let j = blob.joints();
     let unsmoothed = RestoreOptions {
         smooth_sigma: 0.0,
         ..Default::default()
     };
-    for (label, options) in [
-        ("default", RestoreOptions::default()),
-        ("unsmoothed", unsmoothed),
-    ] {
-        let mut all = Vec::new();
-        for m in jumping_results(&blob, options) {
-            let q = m.rotations.as_ref().unwrap();
-            let slots = rot.translation_slots();
-            let tr = m.translations.as_ref().unwrap();
-            let frames = tr.len() / slots;
-            for f in 0..frames {
-                let p = fk_canonical(
-                    &blob,
-                    rot,
-                    &q[f * n..(f + 1) * n],
-                    &tr[f * slots..(f + 1) * slots],
-                );
-                for c in 0..j {
-                    all.push(dist(p[c], m.frames[f * j + c]));
-                }
-            }
-        }
-        let (mean, p99, max) = stats(&mut all);
-        eprintln!(
-            "FK vs positions ({label} restore) over {} joint-frames: mean {:.2} mm, \
-             99th percentile {:.1} mm, max {:.1} mm",
-            all.len(),
-            mean * 1e3,
-            p99 * 1e3,
-            max * 1e3
-        );
-        if label == "default" {
-            assert!(
-                mean < 0.015 && p99 < 0.08 && max < 0.25,
-                "{mean} {p99} {max}"
-            );
-        } else {
-            assert!(mean < 0.002 && p99 < 0.03, "{mean} {p99}");
-        }
-    }
+    let (mean, p99, max) = fk_gap(&blob, RestoreOptions::default(), "default restore");
+    assert!(
+        mean < 0.015 && p99 < 0.08 && max < 0.25,
+        "{mean} {p99} {max}"
+    );
+    let (mean, p99, _) = fk_gap(&blob, unsmoothed, "unsmoothed restore");
+    assert!(mean < 0.002 && p99 < 0.03, "{mean} {p99}");
+}
+
+/// The same on a blob with a transition network: both restores place every segment by
+/// one walk, so the root goes where the positions go; inside the network's gaps the
+/// positions are the network's and the rotations a blend, so the gap there is the
+/// network's correction. Tolerances: mean 20 mm, 99th percentile 120 mm, max 300 mm.
+#[test]
+fn forward_kinematics_matches_the_positions_where_the_network_bridges() {
+    let bytes = graph_with_rotations_and_net();
+    let blob = Blob::open(&bytes).unwrap();
+    assert!(blob.transition_net().is_some());
+    // The network does bridge some of these jumps: the positions differ from the blend's.
+    let blend = RestoreOptions {
+        transition: Transition::Blend,
+        ..Default::default()
+    };
+    let by_net = jumping_results(&blob, RestoreOptions::default());
+    let by_blend = jumping_results(&blob, blend);
+    assert_eq!(by_net.len(), by_blend.len());
+    let moved = by_net
+        .iter()
+        .zip(&by_blend)
+        .filter(|(a, b)| a.frames != b.frames)
+        .count();
+    assert!(moved > 0, "no result was bridged by the network");
+    let (mean, p99, max) = fk_gap(&blob, RestoreOptions::default(), "network transitions");
+    assert!(
+        mean < 0.020 && p99 < 0.12 && max < 0.30,
+        "{mean} {p99} {max}"
+    );
 }
 
 /// Bandai Namco dataset-1 (../shared/data), when present.

@@ -5,15 +5,19 @@
 //! translation (metres, Y up) and the local translations of the joints the blob lists as
 //! animated, for blobs built with the `rotations` section:
 //!
-//! 1. Database clips give the rotations directly. Each segment gets the floor transform the
-//!    position restore gives it (computed the same way from the canonical poses): the
-//!    root's rotation is turned by its yaw and the root translation moved with it, so the
-//!    root's heading and position carry over every jump.
+//! 1. Database clips give the rotations directly. Each segment is placed by the same walk
+//!    as the position restore (`restore::segments`): the root's rotation is turned by the
+//!    segment's yaw and the root translation moved with it, so the root's heading and
+//!    position carry over every jump, exactly where the positions put them.
 //! 2. Across a jump, what is left of the rotation difference at the junction (per joint,
 //!    `target · first*`) decays to identity over the next `blend` frames, scaled by the
 //!    same smoothstep as the positions' offset (`q_out = (d)^fade · q`, a slerp from the
 //!    identity: one-sided, in the spirit of inertialization; default window 10 frames).
 //!    A short segment hands its residual on to the next junction, as for positions.
+//!    Where the transition network fills the positions around a jump, the rotations are
+//!    still blended this way (the network makes positions, not rotations), so forward
+//!    kinematics of the rotations differs from the positions inside those gaps by the
+//!    network's correction; `tests/tests/rotations.rs` measures it.
 //! 3. Retimed to the requested frame count: slerp in time (linear for translations).
 //! 4. The root translation meets the start pose's root joint, and the end pose's up to
 //!    the floor transform the position restore uses; optional start and end rotations are
@@ -30,7 +34,8 @@ pub mod quat;
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, RotationsView, MAX_JOINTS};
 use crate::error::Error;
-use crate::pose::{align, FloorTransform};
+use crate::pose::align;
+use crate::restore::segments::{bridging_net, next_frame, smoothstep, SegmentWalk};
 use crate::restore::RestoreOptions;
 use crate::search::plan::PathPlan;
 use crate::search::pose_search::check_pose;
@@ -59,11 +64,6 @@ pub struct RotationRestoreJob<'b, 'q, 'o> {
     /// `frames * slots` translations, metres, frame-major (at least 2 frames): slot 0 the
     /// root's, slot `1 + i` animated joint `i`'s local one (`RotationsView::translation_slots`).
     pub out_translations: &'o mut [[f32; 3]],
-}
-
-fn smoothstep(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
 }
 
 #[inline]
@@ -174,9 +174,10 @@ impl RotationRestoreJob<'_, '_, '_> {
         let clip_tr = arena.take::<[f32; 3]>(natural.saturating_mul(slots))?;
         let blend = (self.options.blend as usize).max(1);
 
-        // 1 + 2: concatenate; floor transforms exactly as the position restore does.
+        // 1 + 2: concatenate, every segment placed by the walk the position restore uses.
+        let net = bridging_net(blob, self.options.transition);
+        let mut walk = SegmentWalk::new(blob, self.plan, self.start, blend, net);
         let mut pose = [[0.0f32; 3]; MAX_JOINTS];
-        let mut next = [[0.0f32; 3]; MAX_JOINTS];
         let mut next_rot = [quat::IDENTITY; MAX_JOINTS];
         let mut qs = [quat::IDENTITY; MAX_JOINTS];
         let mut arrived = [[0.0f32; 3]; MAX_JOINTS];
@@ -184,45 +185,29 @@ impl RotationRestoreJob<'_, '_, '_> {
         let mut first_root = [0.0f32; 3];
         let mut k = 0usize;
         for (i, seg) in self.plan.segments().iter().enumerate() {
-            blob.pose(seg.first as usize, &mut pose)
-                .ok_or(Error::BadOption { what: "frame" })?;
-            let first = pose.get(..j).unwrap_or(&[]);
-            let mut offset = [[0.0f32; 3]; MAX_JOINTS];
-            let mut d = [quat::IDENTITY; MAX_JOINTS];
-            let transform: FloorTransform;
+            let placed = walk.place(i, seg)?;
+            let transform = placed.transform;
             if i == 0 {
-                transform = align(first, self.start);
-            } else {
-                let target = next.get(..j).unwrap_or(&[]);
-                transform = align(first, target);
-                for q in 0..j {
-                    let (Some(t), Some(f), Some(o)) =
-                        (target.get(q), first.get(q), offset.get_mut(q))
-                    else {
-                        continue;
-                    };
-                    let a = transform.apply(*f);
-                    *o = [t[0] - a[0], t[1] - a[1], t[2] - a[2]];
-                }
-            }
-            if i == 0 {
-                first_root = transform.apply(first.first().copied().unwrap_or([0.0; 3]));
+                blob.pose(seg.first as usize, &mut pose)
+                    .ok_or(Error::BadOption { what: "frame" })?;
+                first_root = transform.apply(pose.first().copied().unwrap_or([0.0; 3]));
             }
             let yaw = quat::yaw(transform.yaw.angle());
+            // The rotation residual at the junction (identity for the first segment). It
+            // is blended at every jump, also where the network fills the positions: the
+            // network makes positions, not rotations.
+            let mut d = [quat::IDENTITY; MAX_JOINTS];
             if i != 0 {
                 frame_rotations(rot, seg.first as usize, yaw, &mut qs)?;
                 for ((dq, t), f) in d.iter_mut().zip(&next_rot).zip(&qs).take(s) {
                     *dq = quat::delta(*t, *f);
                 }
             }
+            let o = placed.residual.first().copied().unwrap_or([0.0; 3]);
             for (m, f) in (seg.first..=seg.last).enumerate() {
                 let f = f as usize;
                 frame_rotations(rot, f, yaw, &mut qs)?;
-                let fade = if i == 0 {
-                    0.0
-                } else {
-                    1.0 - smoothstep(m as f32 / blend as f32)
-                };
+                let fade = placed.fade(m);
                 for (q, (r, dq)) in qs.iter().zip(&d).take(s).enumerate() {
                     if let Some(c) = clip.get_mut(at(k, s, q)) {
                         *c = quat::normalize(quat::mul(quat::scale(*dq, fade), *r));
@@ -230,7 +215,6 @@ impl RotationRestoreJob<'_, '_, '_> {
                 }
                 let root = rot.root(f).ok_or(Error::BadOption { what: "frame" })?;
                 let a = transform.apply(root);
-                let o = offset.first().copied().unwrap_or([0.0; 3]);
                 if let Some(c) = clip_tr.get_mut(at(k, slots, 0)) {
                     *c = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
                 }
@@ -247,43 +231,14 @@ impl RotationRestoreJob<'_, '_, '_> {
             // The last frame shown, as the position restore has it before smoothing.
             blob.pose(seg.last as usize, &mut pose)
                 .ok_or(Error::BadOption { what: "frame" })?;
-            let fade_last = if i == 0 {
-                0.0
-            } else {
-                1.0 - smoothstep(seg.len().saturating_sub(1) as f32 / blend as f32)
-            };
-            for q in 0..j {
-                if let (Some(n), Some(p), Some(o)) =
-                    (arrived.get_mut(q), pose.get(q), offset.get(q))
-                {
-                    let a = transform.apply(*p);
-                    *n = [
-                        a[0] + o[0] * fade_last,
-                        a[1] + o[1] * fade_last,
-                        a[2] + o[2] * fade_last,
-                    ];
-                }
+            let shown = seg.len().saturating_sub(1) as usize;
+            for (q, (n, p)) in arrived.iter_mut().zip(&pose).take(j).enumerate() {
+                *n = placed.place(*p, q, shown);
             }
             // Where the next segment starts: the frame this take would show next.
-            let after = (seg.last as usize).saturating_add(1);
-            let seq_ok = blob
-                .sequence_of_frame(seg.last)
-                .is_some_and(|sq| (after as u32) < sq.first_frame.saturating_add(sq.frames));
-            let src = if seq_ok { after } else { seg.last as usize };
-            blob.pose(src, &mut pose)
-                .ok_or(Error::BadOption { what: "frame" })?;
-            let fade = if i == 0 {
-                0.0
-            } else {
-                1.0 - smoothstep(seg.len() as f32 / blend as f32)
-            };
-            for q in 0..j {
-                if let (Some(n), Some(p), Some(o)) = (next.get_mut(q), pose.get(q), offset.get(q)) {
-                    let a = transform.apply(*p);
-                    *n = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
-                }
-            }
-            frame_rotations(rot, src, yaw, &mut qs)?;
+            walk.advance(seg, &placed)?;
+            let fade = placed.fade(seg.len() as usize);
+            frame_rotations(rot, next_frame(blob, seg), yaw, &mut qs)?;
             for ((n, r), dq) in next_rot.iter_mut().zip(&qs).zip(&d).take(s) {
                 *n = quat::normalize(quat::mul(quat::scale(*dq, fade), *r));
             }

@@ -21,9 +21,12 @@ use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::align;
-use crate::search::plan::{PathPlan, MAX_SEGMENTS};
+use crate::search::plan::PathPlan;
 use crate::search::pose_search::check_pose;
 use crate::transition::TransitionNet;
+
+pub(crate) mod segments;
+use segments::{smoothstep, SegmentWalk};
 
 /// How a jump's transition clip is made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -75,11 +78,6 @@ pub struct RestoreJob<'b, 'q, 'o> {
     pub options: RestoreOptions,
     /// `frames * joints` positions, frame-major; `frames = out.len() / joints` (at least 2).
     pub out: &'o mut [[f32; 3]],
-}
-
-fn smoothstep(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
 }
 
 /// Bone length of joint `j` (to its parent) in `pose`.
@@ -166,10 +164,7 @@ impl RestoreJob<'_, '_, '_> {
 
     /// The network that bridges jumps under these options, if any.
     fn net(&self) -> Option<&TransitionNet<'_>> {
-        match self.options.transition {
-            Transition::Blend => None,
-            Transition::Auto | Transition::Network => self.blob.transition_net(),
-        }
+        segments::bridging_net(self.blob, self.options.transition)
     }
 
     /// Arena bytes a restore of `natural` frames into `frames` frames needs (with any
@@ -198,101 +193,24 @@ impl RestoreJob<'_, '_, '_> {
         let tmp = arena.take::<[f32; 3]>(frames.saturating_mul(j))?;
         let blend = (self.options.blend as usize).max(1);
         let net = self.net();
-        // Which junctions the network bridges: its window must fit, and its gap must not
-        // reach into the previous network gap (earlier gaps are filled first, so a context
-        // window may read a previous transition clip).
-        let mut by_net = [false; MAX_SEGMENTS];
-        if let Some(net) = net {
-            let (c, m) = (net.context(), net.missing());
-            let (half, rest) = (m / 2, m.saturating_sub(m / 2));
-            let mut k = 0usize;
-            let mut gap_end = 0usize;
-            for (i, seg) in self.plan.segments().iter().enumerate() {
-                let len = seg.len() as usize;
-                if i > 0
-                    && k >= half.saturating_add(c)
-                    && k.saturating_sub(half) >= gap_end
-                    && len >= rest.saturating_add(c)
-                {
-                    if let Some(b) = by_net.get_mut(i) {
-                        *b = true;
-                    }
-                    gap_end = k.saturating_add(rest);
-                }
-                k = k.saturating_add(len);
-            }
-        }
+        let mut walk = SegmentWalk::new(blob, self.plan, self.start, blend, net);
 
         // 1 + 2: concatenate with floor transforms, fade each jump's residual.
         let mut pose = [[0.0f32; 3]; MAX_JOINTS];
-        let mut next = [[0.0f32; 3]; MAX_JOINTS];
-        let mut transform;
         let mut k = 0usize;
         for (i, seg) in self.plan.segments().iter().enumerate() {
-            blob.pose(seg.first as usize, &mut pose)
-                .ok_or(Error::BadOption { what: "frame" })?;
-            let first = pose.get(..j).unwrap_or(&[]);
-            let mut offset = [[0.0f32; 3]; MAX_JOINTS];
-            if i == 0 {
-                transform = align(first, self.start);
-            } else if by_net.get(i).copied().unwrap_or(false) {
-                // The network bridges this jump: only the floor transform carries over.
-                transform = align(first, next.get(..j).unwrap_or(&[]));
-            } else {
-                // `next` holds where the previous take was heading (already transformed).
-                let target = next.get(..j).unwrap_or(&[]);
-                transform = align(first, target);
-                for q in 0..j {
-                    let (Some(t), Some(f), Some(o)) =
-                        (target.get(q), first.get(q), offset.get_mut(q))
-                    else {
-                        continue;
-                    };
-                    let a = transform.apply(*f);
-                    *o = [t[0] - a[0], t[1] - a[1], t[2] - a[2]];
-                }
-            }
+            let placed = walk.place(i, seg)?;
             for (m, f) in (seg.first..=seg.last).enumerate() {
                 blob.pose(f as usize, &mut pose)
                     .ok_or(Error::BadOption { what: "frame" })?;
-                let fade = if i == 0 {
-                    0.0
-                } else {
-                    1.0 - smoothstep(m as f32 / blend as f32)
-                };
-                for q in 0..j {
-                    let (Some(p), Some(o), Some(c)) =
-                        (pose.get(q), offset.get(q), clip.get_mut(at(k, j, q)))
-                    else {
-                        continue;
-                    };
-                    let a = transform.apply(*p);
-                    *c = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
+                for (q, p) in pose.iter().take(j).enumerate() {
+                    if let Some(c) = clip.get_mut(at(k, j, q)) {
+                        *c = placed.place(*p, q, m);
+                    }
                 }
                 k = k.saturating_add(1);
             }
-            // The pose this take would show after the segment: where the next one starts.
-            let after = (seg.last as usize).saturating_add(1);
-            let seq_ok = blob
-                .sequence_of_frame(seg.last)
-                .is_some_and(|s| (after as u32) < s.first_frame.saturating_add(s.frames));
-            let src = if seq_ok { after } else { seg.last as usize };
-            blob.pose(src, &mut pose)
-                .ok_or(Error::BadOption { what: "frame" })?;
-            // Include what is left of this segment's own fade, so that a short segment
-            // hands its residual on instead of dropping it at the next junction.
-            let m = seg.len() as f32;
-            let fade = if i == 0 {
-                0.0
-            } else {
-                1.0 - smoothstep(m / blend as f32)
-            };
-            for q in 0..j {
-                if let (Some(n), Some(p), Some(o)) = (next.get_mut(q), pose.get(q), offset.get(q)) {
-                    let a = transform.apply(*p);
-                    *n = [a[0] + o[0] * fade, a[1] + o[1] * fade, a[2] + o[2] * fade];
-                }
-            }
+            walk.advance(seg, &placed)?;
         }
 
         // 2b: the network's transition clips, junction by junction, in place.
@@ -302,7 +220,7 @@ impl RestoreJob<'_, '_, '_> {
             let (c, m) = (net.context(), net.missing());
             let mut k = 0usize;
             for (i, seg) in self.plan.segments().iter().enumerate() {
-                if by_net.get(i).copied().unwrap_or(false) {
+                if walk.bridged(i) {
                     // Window [g0 - c, g0 + m + c): the gap starts m/2 frames before the jump.
                     let from = k.saturating_sub(m / 2).saturating_sub(c).saturating_mul(j);
                     let src = clip
