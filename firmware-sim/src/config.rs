@@ -3,6 +3,7 @@
 // the queries), so both always agree. Uses only `mograph_runtime`.
 
 use mograph_runtime::restore::RestoreJob;
+use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PoseSearchJob, PredictionJob, PredictionOptions, SearchMode,
 };
@@ -83,6 +84,18 @@ pub fn restore_predict_bytes(blob: &Blob, horizon: u32) -> usize {
     out_bytes(blob, n) + RestoreJob::arena_bytes(blob, n, n)
 }
 
+/// Arena bytes of restoring a path's rotations (`natural` frames into `frames`), outputs
+/// included; 0 when the blob has no rotations section.
+pub fn rotation_restore_bytes(blob: &Blob, natural: usize, frames: usize) -> usize {
+    let Some(rot) = blob.rotations() else {
+        return 0;
+    };
+    let quats = frames * rot.joints() * core::mem::size_of::<[f32; 4]>();
+    let translations = frames * rot.translation_slots() * core::mem::size_of::<[f32; 3]>();
+    quats + translations + 2 * (core::mem::align_of::<f32>() - 1)
+        + RotationRestoreJob::arena_bytes(blob, natural)
+}
+
 /// Arena bytes of `frames` output poses (with worst-case alignment padding).
 pub fn out_bytes(blob: &Blob, frames: usize) -> usize {
     frames * blob.joints() * core::mem::size_of::<[f32; 3]>() + core::mem::align_of::<f32>() - 1
@@ -118,6 +131,12 @@ pub fn arena_needed(blob: &Blob) -> usize {
         history_bytes(blob) + PredictionJob::arena_bytes(&prediction_options()),
         restore_complete_bytes(blob, MAX_COMPLETE_FRAMES),
         restore_predict_bytes(blob, MAX_HORIZON),
+        rotation_restore_bytes(
+            blob,
+            max_natural(MAX_COMPLETE_FRAMES, &completion_options()),
+            MAX_COMPLETE_FRAMES as usize,
+        ),
+        rotation_restore_bytes(blob, MAX_HORIZON as usize + 1, MAX_HORIZON as usize + 1),
     ];
     let mut most = 0;
     for b in jobs {

@@ -72,8 +72,13 @@ pub fn blob_error_code(e: &BlobError) -> u32 {
 
 /// FNV-1a (32-bit) over the little-endian bits of every coordinate, in order.
 pub fn frames_hash(frames: &[[f32; 3]]) -> u32 {
+    floats_hash(frames.iter().flatten())
+}
+
+/// FNV-1a over the little-endian bits of every float (rotations, translations).
+pub fn floats_hash<'a>(values: impl IntoIterator<Item = &'a f32>) -> u32 {
     let mut h: u32 = 0x811c_9dc5;
-    for v in frames.iter().flatten() {
+    for v in values {
         for b in v.to_bits().to_le_bytes() {
             h ^= b as u32;
             h = h.wrapping_mul(0x0100_0193);

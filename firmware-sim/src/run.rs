@@ -2,12 +2,14 @@
 
 use crate::config::{self, COMPLETE_K, HISTORY, PREDICT_K, SEARCH_HASHED, SEARCH_K};
 use crate::protocol::{
-    error_code, frames_hash, sampled_frames, Bits, ERR_ARENA_BUDGET, ERR_QUERY_FRAME, VERSION,
+    error_code, floats_hash, frames_hash, sampled_frames, Bits, ERR_ARENA_BUDGET, ERR_QUERY_FRAME,
+    VERSION,
 };
 use crate::queries::{self, COMPLETIONS, PREDICTIONS, SEARCHES};
 use core::fmt::Write;
 use mograph_runtime::blob::{SectionKind, MAX_JOINTS};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::{
     CompletionJob, PathPlan, PoseMatch, PoseSearchJob, PredictionJob, SearchMode,
 };
@@ -242,6 +244,92 @@ pub(crate) fn restore<W: Write, C: Clock>(
     for &f in samples {
         let _ = write!(cx.out, "POSE {kind} {q} {k} {f}");
         for v in out.get(f * j..(f + 1) * j).unwrap_or(&[]).iter().flatten() {
+            let _ = write!(cx.out, " {}", Bits(*v));
+        }
+        let _ = writeln!(cx.out);
+    }
+    if blob.rotations().is_some() {
+        let path = Path {
+            kind,
+            q,
+            k,
+            plan,
+            start,
+            end,
+        };
+        rotations(cx, blob, arena, &path, frames, options, samples)?;
+    }
+    Ok(())
+}
+
+/// One restored result, as the `ROTATIONS`/`ROT` lines name it.
+struct Path<'a> {
+    kind: &'a str,
+    q: usize,
+    k: usize,
+    plan: &'a PathPlan,
+    start: &'a [[f32; 3]],
+    end: Option<&'a [[f32; 3]]>,
+}
+
+/// Restores `path`'s source-skeleton rotations in a fresh arena (the positions have been
+/// printed) and prints `ROTATIONS` (hashes of every rotation and translation) and, per
+/// sampled frame, `ROT` (the root translation and every joint's rotation).
+fn rotations<W: Write, C: Clock>(
+    cx: &mut Ctx<W, C>,
+    blob: &Blob,
+    arena: &mut [u8],
+    path: &Path,
+    frames: usize,
+    options: RestoreOptions,
+    samples: &[usize],
+) -> Result<(), Failure> {
+    let Some(rot) = blob.rotations() else {
+        return Ok(());
+    };
+    let (s, slots) = (rot.joints(), rot.translation_slots());
+    let Path { kind, q, k, .. } = *path;
+    let mut a = Arena::new(arena);
+    let quats = a
+        .take::<[f32; 4]>(frames * s)
+        .map_err(|e| cx.fail("rotations", e))?;
+    let trans = a
+        .take::<[f32; 3]>(frames * slots)
+        .map_err(|e| cx.fail("rotations", e))?;
+    let t0 = cx.clock.ticks();
+    RotationRestoreJob {
+        blob,
+        plan: path.plan,
+        start: path.start,
+        end: path.end,
+        start_rotations: None,
+        end_rotations: None,
+        options,
+        out_rotations: quats,
+        out_translations: trans,
+    }
+    .run(&mut a)
+    .map_err(|e| cx.fail("rotations", e))?;
+    let t1 = cx.clock.ticks();
+    let planned = config::rotation_restore_bytes(blob, path.plan.frames() as usize, frames);
+    let used = a.used();
+    cx.job("rotations", q, planned, used);
+    let _ = writeln!(
+        cx.out,
+        "ROTATIONS {kind} {q} {k} {frames} 0x{:08x} 0x{:08x} {}",
+        floats_hash(quats.iter().flatten()),
+        floats_hash(trans.iter().flatten()),
+        t1 - t0
+    );
+    for &f in samples {
+        let _ = write!(cx.out, "ROT {kind} {q} {k} {f}");
+        let root = trans.get(f * slots).into_iter().flatten();
+        let joints = quats
+            .get(f * s..(f + 1) * s)
+            .unwrap_or(&[])
+            .iter()
+            .flatten();
+        for v in root.chain(joints) {
             let _ = write!(cx.out, " {}", Bits(*v));
         }
         let _ = writeln!(cx.out);

@@ -14,7 +14,7 @@
 
 use clap::Parser;
 use mograph_firmware_sim::config::{self, COMPLETE_K, HISTORY, PREDICT_K, SEARCH_HASHED, SEARCH_K};
-use mograph_firmware_sim::protocol::{self, frames_hash, sampled_frames, Bits};
+use mograph_firmware_sim::protocol::{self, floats_hash, frames_hash, sampled_frames, Bits};
 use mograph_firmware_sim::queries::{self, COMPLETIONS, PREDICTIONS, SEARCHES};
 use mograph_firmware_sim::Clock;
 use mograph_runtime::blob::{align_up, Header, SectionKind, MAX_JOINTS, PREFIX_LEN};
@@ -283,6 +283,27 @@ fn expected_lines(blob: &Blob) -> Vec<String> {
                     .collect();
                 out.push(format!("POSE {kind} {q} {k} {f}{vals}"));
             }
+            if let (Some(rot), Some(quats), Some(trans)) =
+                (blob.rotations(), &m.rotations, &m.translations)
+            {
+                let (s, slots) = (rot.joints(), rot.translation_slots());
+                let planned =
+                    config::rotation_restore_bytes(blob, m.plan.frames() as usize, frames);
+                out.push(format!("JOB rotations {q} {planned}"));
+                out.push(format!(
+                    "ROTATIONS {kind} {q} {k} {frames} 0x{:08x} 0x{:08x}",
+                    floats_hash(quats.iter().flatten()),
+                    floats_hash(trans.iter().flatten())
+                ));
+                for f in sampled_frames(frames) {
+                    let vals: String = trans[f * slots]
+                        .iter()
+                        .chain(quats[f * s..(f + 1) * s].iter().flatten())
+                        .map(|v| format!(" {}", Bits(*v)))
+                        .collect();
+                    out.push(format!("ROT {kind} {q} {k} {f}{vals}"));
+                }
+            }
         }
     };
     let mut start = vec![[0.0f32; 3]; MAX_JOINTS];
@@ -347,7 +368,8 @@ fn expected_lines(blob: &Blob) -> Vec<String> {
 fn comparable(line: &str) -> Option<String> {
     let f: Vec<&str> = line.split(' ').collect();
     let keep = match f[0] {
-        "MATCH" | "PATH" | "POSE" | "BLOB" | "TRANSITIONS" => f.len(),
+        "MATCH" | "PATH" | "POSE" | "ROT" | "BLOB" | "TRANSITIONS" => f.len(),
+        "ROTATIONS" => 7,            // kind q k frames hashes (ticks cut)
         "JOB" => 4,                  // name q planned (used hangs on the arena's address)
         "COMPLETE" | "PREDICT" => 4, // q found frames (ticks cut)
         "FRAMES" => 6,               // kind q k frames hash (ticks cut)
@@ -356,16 +378,11 @@ fn comparable(line: &str) -> Option<String> {
     Some(f[..keep].join(" "))
 }
 
-#[test]
-fn firmware_answers_equal_the_native_runtime_bit_for_bit() {
-    let bytes = blob_bytes();
+/// Checks a firmware run's lines against the native runtime on the same blob; with
+/// `every_query_finds`, also that every completion and prediction found a path (else that
+/// some did).
+fn check_against_native(run: &QemuRun, bytes: &[u8], every_query_finds: bool) {
     let blob = Blob::open(bytes).unwrap();
-    assert!(blob.frames() >= 20_000, "{} frames", blob.frames());
-    assert!(
-        blob.transition_net().is_some(),
-        "the firmware blob carries the transition network"
-    );
-    let run = good_run();
     let b = &run.records("BLOB")[0];
     assert_eq!(b[1], bytes.len().to_string());
     assert_eq!(b[2], blob.frames().to_string());
@@ -377,14 +394,18 @@ fn firmware_answers_equal_the_native_runtime_bit_for_bit() {
     assert_eq!(got.len(), want.len(), "line counts differ");
     // Every query found something, and some completions jump between takes.
     let paths = run.records("PATH");
-    assert!(run
-        .records("COMPLETE")
-        .iter()
-        .all(|r| r[2].parse::<usize>().unwrap() > 0));
-    assert!(run
-        .records("PREDICT")
-        .iter()
-        .all(|r| r[2].parse::<usize>().unwrap() > 0));
+    for kind in ["COMPLETE", "PREDICT"] {
+        let found: Vec<bool> = run
+            .records(kind)
+            .iter()
+            .map(|r| r[2].parse::<usize>().unwrap() > 0)
+            .collect();
+        if every_query_finds {
+            assert!(found.iter().all(|&f| f), "{kind} {found:?}");
+        } else {
+            assert!(found.iter().any(|&f| f), "{kind} {found:?}");
+        }
+    }
     assert!(paths
         .iter()
         .any(|r| r[1] == "complete" && r[5].parse::<u32>().unwrap() >= 1));
@@ -393,6 +414,83 @@ fn firmware_answers_equal_the_native_runtime_bit_for_bit() {
         let (planned, used): (usize, usize) = (r[3].parse().unwrap(), r[4].parse().unwrap());
         assert!(used <= planned, "{r:?}");
     }
+}
+
+#[test]
+fn firmware_answers_equal_the_native_runtime_bit_for_bit() {
+    let bytes = blob_bytes();
+    let blob = Blob::open(bytes).unwrap();
+    assert!(blob.frames() >= 20_000, "{} frames", blob.frames());
+    assert!(
+        blob.transition_net().is_some(),
+        "the firmware blob carries the transition network"
+    );
+    check_against_native(good_run(), bytes, true);
+}
+
+/// The rotations firmware: CMU subject 131 (one hierarchy, so the blob stores rotations)
+/// at its own 120 fps with the bundled network,
+/// `mograph build data/cmu/131_01.bvh data/cmu/131_02.bvh data/cmu/131_03.bvh --clusters 20
+/// --transition-net data/nets/cmu-120fps.mgtn`. The big firmware blob has no rotations: two
+/// CMU hierarchies are mixed in `data`, and 22k frames of rotations would not fit in flash.
+fn rotations_run() -> &'static (Vec<u8>, QemuRun) {
+    static R: OnceLock<(Vec<u8>, QemuRun)> = OnceLock::new();
+    R.get_or_init(|| {
+        let out = work().join("rotations.mgb");
+        std::env::set_current_dir(root()).unwrap();
+        let mut args: Vec<std::ffi::OsString> = vec!["mograph".into(), "build".into()];
+        for f in ["131_01", "131_02", "131_03"] {
+            args.push(format!("data/cmu/{f}.bvh").into());
+        }
+        for a in [
+            "--clusters",
+            "20",
+            "--transition-net",
+            "data/nets/cmu-120fps.mgtn",
+        ] {
+            args.push(a.into());
+        }
+        args.push("--out".into());
+        args.push(out.clone().into_os_string());
+        mograph::cli::run(mograph::cli::Cli::parse_from(args)).expect("build the rotations blob");
+        let elf = work().join("mograph-firmware-rotations.elf");
+        build_firmware(&out, &elf, None);
+        let r = qemu(&elf);
+        assert_eq!(
+            r.status,
+            Some(0),
+            "firmware failed (None = timeout):\n{}\n{}",
+            r.stdout,
+            r.stderr
+        );
+        let ram = r.numbers("RAM", None);
+        assert!(ram[0] as usize <= RAM_BUDGET, "RAM {ram:?}");
+        let sizes = elf_sizes(&std::fs::read(&elf).unwrap());
+        assert!(sizes.flash_end <= FLASH_BUDGET, "flash {}", sizes.flash_end);
+        eprintln!(
+            "rotations firmware: RAM {} of {RAM_BUDGET}, flash {} of {FLASH_BUDGET}",
+            ram[0], sizes.flash_end
+        );
+        (std::fs::read(&out).unwrap(), r)
+    })
+}
+
+#[test]
+fn firmware_rotations_equal_the_native_runtime_bit_for_bit() {
+    let (bytes, run) = rotations_run();
+    let blob = Blob::open(bytes).unwrap();
+    assert!(blob.rotations().is_some(), "the blob stores rotations");
+    assert!(blob.transition_net().is_some());
+    // The fixed queries are placed for the big blob; on three takes some find no path.
+    check_against_native(run, bytes, false);
+    let results = run.records("FRAMES").len();
+    assert!(results > 0);
+    assert_eq!(
+        run.records("ROTATIONS").len(),
+        results,
+        "every result has rotations"
+    );
+    assert_eq!(run.records("ROT").len(), 3 * results);
 }
 
 /// A clock for the native run of the firmware's own code.
