@@ -60,6 +60,17 @@ fn fk_canonical(
     q: &[[f32; 4]],
     tr: &[[f32; 3]],
 ) -> Vec<[f32; 3]> {
+    fk_canonical_in(blob, rot, 0, q, tr)
+}
+
+/// [`fk_canonical`] on rest-offset set `set`.
+fn fk_canonical_in(
+    blob: &Blob,
+    rot: &RotationsView,
+    set: usize,
+    q: &[[f32; 4]],
+    tr: &[[f32; 3]],
+) -> Vec<[f32; 3]> {
     let sk = rot.skeleton();
     let n = sk.joints();
     let parents: Vec<Option<usize>> = (0..n).map(|j| sk.parent(j)).collect();
@@ -72,7 +83,7 @@ fn fk_canonical(
             let t = match (j, sk.animated_slot(j)) {
                 (0, _) => tr[0],
                 (_, Some(k)) => tr[1 + k],
-                _ => sk.offset(j).unwrap(),
+                _ => sk.offset_in(set, j).unwrap(),
             };
             [t[0] as f64, t[1] as f64, t[2] as f64]
         })
@@ -627,21 +638,119 @@ fn bandai_namco_round_trip_and_fk() {
     assert!(mean < 0.015 && max < 0.1, "{mean} {max}");
 }
 
-/// Rotations need one shared hierarchy: the bundled CMU folder mixes two releases (joint
-/// names, channel orders and the arms' rest pose differ), so by default there are none
-/// (with the reason), and `--rotations` is an error.
+/// The bundled CMU folder mixes cgspeed's two releases of one skeleton: the same parents
+/// and channels, but other joint names and another rest pose (T-pose against arms down).
+/// Subject 131's takes are re-expressed on the first take's rest pose: every take's stored
+/// rotations, played on its own stored bones, still give its positions; its bones point the
+/// first take's way; and completions between the releases blend without a swing (angular
+/// velocity within the data's) and play as BVH.
 #[test]
-fn mixed_hierarchies_have_no_rotations() {
+fn two_releases_of_one_skeleton_are_retargeted_onto_one_rest_pose() {
+    let opts = mograph::pipeline::BuildOptions {
+        fps: Some(30.0),
+        index: None,
+        ..Default::default()
+    };
+    let bytes = mograph::pipeline::build(&[bundled()], &opts).unwrap().blob;
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob
+        .rotations()
+        .expect("one skeleton in two exports: retargeted");
+    let sk = rot.skeleton();
+    let n = sk.joints();
+    assert_eq!(n, 31);
+    // The first take's (02_01, MotionBuilder release) names.
+    assert_eq!(sk.name(2), Some("LeftUpLeg"));
+    let s2 = seq_named(&blob, "02_01.bvh");
+    let s131 = seq_named(&blob, "131_01.bvh");
+    let set2 = sk.take_offset_set(s2.index as usize).unwrap();
+    let set131 = sk.take_offset_set(s131.index as usize).unwrap();
+    assert_ne!(set2, set131);
+    // Bones point the same way in both sets (the arms differ by 90 degrees in the files).
+    let mut worst_dir = 0.0f64;
+    for j in 1..n {
+        let (a, b) = (
+            sk.offset_in(set2, j).unwrap(),
+            sk.offset_in(set131, j).unwrap(),
+        );
+        let (na, nb) = (dist(a, [0.0; 3]), dist(b, [0.0; 3]));
+        if na > 0.01 && nb > 0.01 {
+            let c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (na * nb);
+            worst_dir = worst_dir.max((c.clamp(-1.0, 1.0) as f64).acos().to_degrees());
+        }
+    }
+    // Every take: FK of its stored rotations on its own set gives its stored positions.
+    let mut worst = 0.0f32;
+    for t in 0..blob.sequence_count() {
+        let s = blob.sequence(t).unwrap();
+        let set = sk.take_offset_set(t).unwrap();
+        let slots = rot.translation_slots();
+        for f in (s.first_frame..s.first_frame + s.frames).step_by(7) {
+            let mut q = vec![[0.0f32; 4]; n];
+            rot.frame(f as usize, &mut q).unwrap();
+            let tr: Vec<[f32; 3]> = (0..slots)
+                .map(|k| rot.translation(f as usize, k).unwrap())
+                .collect();
+            let p = fk_canonical_in(&blob, rot, set, &q, &tr);
+            for (a, b) in p.iter().zip(pose(&blob, f)) {
+                worst = worst.max(dist(*a, b));
+            }
+        }
+    }
+    eprintln!(
+        "retargeted CMU: {} offset sets, worst bone direction between the releases' sets \
+         {worst_dir:.1} deg, worst FK vs stored positions {:.3} mm",
+        sk.offset_sets(),
+        worst * 1e3
+    );
+    assert!(worst_dir < 30.0, "{worst_dir}");
+    assert!(worst < 2e-3, "{worst}");
+    // Completions from one release to the other.
+    let s5 = seq_named(&blob, "05_06.bvh");
+    let s3 = seq_named(&blob, "131_03.bvh");
+    let pairs = [
+        (s2.first_frame + 20, s131.first_frame + 150),
+        (s131.first_frame + 30, s5.first_frame + 60),
+        (s5.first_frame + 50, s3.first_frame + 100),
+        (s3.first_frame + 120, s2.first_frame + 30),
+    ];
+    let results = results_between(&blob, &pairs, 121, RestoreOptions::default());
+    let release = |f: u32| take_of(&blob, f).to_string_lossy().contains("131_");
+    let across: Vec<&query::Motion> = results
+        .iter()
+        .filter(|m| {
+            let segs = m.plan.segments();
+            release(segs[0].first) != release(segs[segs.len() - 1].last)
+        })
+        .collect();
+    assert!(across.len() >= 4, "{} results cross releases", across.len());
+    // Starting on the first release, the BVH has that file's names and bones.
+    for m in across
+        .iter()
+        .filter(|m| !release(m.plan.segments()[0].first))
+    {
+        let src = take_of(&blob, m.plan.segments()[0].first);
+        bvh_reads_back(&blob, m, &src);
+    }
+    check_angular_velocity("CMU two releases", &blob, &results, 4, None);
+}
+
+/// Rotations need one hierarchy: `data` holds the CMU BVH takes and the CMU exp-map takes,
+/// whose skeletons differ (31 against 38 joints), so by default there are none (with the
+/// reason), and `--rotations` is an error.
+#[test]
+fn different_hierarchies_have_no_rotations() {
+    let data = bundled().join("..");
     let mut opts = mograph::pipeline::BuildOptions {
         fps: Some(30.0),
         ..Default::default()
     };
-    let db = mograph::pipeline::load(&[bundled()], &opts).unwrap();
+    let db = mograph::pipeline::load(&[data.clone()], &opts).unwrap();
     assert!(db.rotations.is_none());
     let why = db.rotations_note.unwrap();
     assert!(why.contains("different hierarchies"), "{why}");
     opts.rotations = Some(true);
-    let err = mograph::pipeline::load(&[bundled()], &opts)
+    let err = mograph::pipeline::load(&[data], &opts)
         .err()
         .unwrap()
         .to_string();

@@ -1,10 +1,15 @@
 //! Gathering the source skeleton's local rotations for the blob's `rotations` section.
 //!
 //! Rotations are kept only when every source has rotation channels and all sources share
-//! one hierarchy: the same joint names, parents, channel layout and file unit. Rest offsets
-//! may differ (several performers): each distinct set (within [`OFFSET_TOLERANCE_M`]) is
-//! stored once and every take names its set, so a rotation track is always played on the
-//! bones it was captured with.
+//! one hierarchy: the same parents, channel layout and file unit. Rest offsets may differ
+//! (several performers): each distinct set (within [`OFFSET_TOLERANCE_M`]) is stored once
+//! and every take names its set, so a rotation track is always played on the bones it was
+//! captured with. A take whose joint names differ from the first take's, or whose rest pose
+//! turns a bone by more than [`RETARGET_ANGLE_DEG`] (another export of the same skeleton),
+//! is first re-expressed on the first take's rest pose ([`retarget`]); the blob keeps the
+//! first take's joint names.
+
+pub mod retarget;
 
 use crate::blob::SourceRotations;
 use crate::ingest::skeleton::{mat_mul, mat_vec, quat_to_mat, transpose, Mat3};
@@ -12,6 +17,12 @@ use crate::ingest::{canonical, Motion};
 
 /// Largest rest-offset difference, metres, for two sources to share one offset set.
 pub const OFFSET_TOLERANCE_M: f32 = 1e-4;
+
+/// A rest bone (of at least [`retarget::MIN_COMPARED_BONE_M`]) turned by more than this
+/// (degrees) from the first take's means another rest pose: the take's rotations are
+/// re-expressed on the first take's. Performers of one export differ by a few degrees;
+/// a T-pose and an arms-down rest by 90.
+pub const RETARGET_ANGLE_DEG: f64 = 30.0;
 
 /// A joint with position channels whose local translation leaves its rest offset by more
 /// than this (metres) in any frame is stored as animated.
@@ -97,20 +108,57 @@ pub fn collect(sources: &[&Motion]) -> Result<SourceRotations, String> {
             return Err(format!("{} has no rotation channels", m.source.display()));
         };
         let (ch, unit) = layout(m);
-        let same = m.skeleton.names == out.names
-            && m.skeleton.parents == out.parents
-            && ch == out.channels
+        // Rotations are stored as quaternions, so only the channels' kinds must agree, not
+        // their order (the BVH writer uses the first take's order).
+        let kinds = |c: &[Vec<u8>]| -> Vec<Vec<u8>> {
+            c.iter()
+                .map(|j| {
+                    let mut j = j.clone();
+                    j.sort_unstable();
+                    j
+                })
+                .collect()
+        };
+        let same = m.skeleton.parents == out.parents
+            && kinds(&ch) == kinds(&out.channels)
             && unit == out.unit_m;
         if !same {
             return Err(format!(
-                "{} and {} have different hierarchies (joint names, parents, channels or unit)",
+                "{} and {} have different hierarchies (parents, channels or unit)",
                 first.source.display(),
                 m.source.display()
             ));
         }
+        // The canonical joints must come from the same source joints, or the positions
+        // (the search representation) and the rotations would describe different joints.
+        if canonical::canonical_sources(m).as_ref() != Some(&out.canonical) {
+            return Err(format!(
+                "{} and {} map different joints to the canonical skeleton",
+                first.source.display(),
+                m.source.display()
+            ));
+        }
+        // Another export of the same skeleton: rotations on the first take's rest pose.
+        // Offsets of joints with position channels are where the capture put them, not bones.
+        let bone: Vec<bool> = out
+            .channels
+            .iter()
+            .map(|c| c.iter().all(|k| *k >= 3))
+            .collect();
+        let other_rest = m.skeleton.names != out.names
+            || retarget::largest_rest_angle_deg(&bone, &sk.offsets, &m.skeleton.offsets)
+                > RETARGET_ANGLE_DEG;
+        let retargeted;
+        let (rot, offsets) = if other_rest {
+            retargeted =
+                retarget::retarget(&out.parents, &bone, &sk.offsets, &m.skeleton.offsets, rot);
+            (&retargeted.0, &retargeted.1)
+        } else {
+            (rot, &m.skeleton.offsets)
+        };
         let close = |set: &Vec<[f32; 3]>| {
-            m.skeleton.offsets.len() == set.len()
-                && m.skeleton.offsets.iter().zip(set).all(|(a, b)| {
+            offsets.len() == set.len()
+                && offsets.iter().zip(set).all(|(a, b)| {
                     a.iter()
                         .zip(b)
                         .all(|(x, y)| (x - y).abs() <= OFFSET_TOLERANCE_M)
@@ -119,7 +167,7 @@ pub fn collect(sources: &[&Motion]) -> Result<SourceRotations, String> {
         let set = match out.offsets.iter().position(close) {
             Some(i) => i,
             None => {
-                out.offsets.push(m.skeleton.offsets.clone());
+                out.offsets.push(offsets.clone());
                 out.offsets.len() - 1
             }
         };
