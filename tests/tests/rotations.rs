@@ -745,7 +745,7 @@ fn different_hierarchies_have_no_rotations() {
         fps: Some(30.0),
         ..Default::default()
     };
-    let db = mograph::pipeline::load(&[data.clone()], &opts).unwrap();
+    let db = mograph::pipeline::load(std::slice::from_ref(&data), &opts).unwrap();
     assert!(db.rotations.is_none());
     let why = db.rotations_note.unwrap();
     assert!(why.contains("different hierarchies"), "{why}");
