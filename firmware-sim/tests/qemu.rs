@@ -188,20 +188,23 @@ fn qemu(elf: &Path) -> QemuRun {
     }
 }
 
+/// Runs `elf` under QEMU and checks that it exited 0 with `END ok`.
+fn qemu_ok(elf: &Path) -> QemuRun {
+    let r = qemu(elf);
+    assert_eq!(
+        r.status,
+        Some(0),
+        "firmware failed (None = timeout):\n{}\n{}",
+        r.stdout,
+        r.stderr
+    );
+    assert!(r.stdout.lines().any(|l| l == "END ok"), "{}", r.stdout);
+    r
+}
+
 fn good_run() -> &'static QemuRun {
     static R: OnceLock<QemuRun> = OnceLock::new();
-    R.get_or_init(|| {
-        let r = qemu(elf_path());
-        assert_eq!(
-            r.status,
-            Some(0),
-            "firmware failed (None = timeout):\n{}\n{}",
-            r.stdout,
-            r.stderr
-        );
-        assert!(r.stdout.lines().any(|l| l == "END ok"), "{}", r.stdout);
-        r
-    })
+    R.get_or_init(|| qemu_ok(elf_path()))
 }
 
 /// The protocol lines the native runtime gives for the firmware's queries, computed with
@@ -455,14 +458,7 @@ fn rotations_run() -> &'static (Vec<u8>, QemuRun) {
         mograph::cli::run(mograph::cli::Cli::parse_from(args)).expect("build the rotations blob");
         let elf = work().join("mograph-firmware-rotations.elf");
         build_firmware(&out, &elf, None);
-        let r = qemu(&elf);
-        assert_eq!(
-            r.status,
-            Some(0),
-            "firmware failed (None = timeout):\n{}\n{}",
-            r.stdout,
-            r.stderr
-        );
+        let r = qemu_ok(&elf);
         let ram = r.numbers("RAM", None);
         assert!(ram[0] as usize <= RAM_BUDGET, "RAM {ram:?}");
         let sizes = elf_sizes(&std::fs::read(&elf).unwrap());

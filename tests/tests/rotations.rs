@@ -535,6 +535,17 @@ fn bandai_dir() -> Option<std::path::PathBuf> {
         .find(|p| p.exists())
 }
 
+/// The `.bvh.gz` files in `dir`, sorted.
+fn bvh_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with(".bvh.gz"))
+        .collect();
+    files.sort();
+    files
+}
+
 /// Bandai Namco takes (../shared/data, when present): the source root `joint_Root` is not
 /// the canonical root, and `Hips` moves by position channels. Ten takes of one performer's
 /// skeleton: the round trip of a clip and FK against the positions.
@@ -544,12 +555,7 @@ fn bandai_namco_round_trip_and_fk() {
         eprintln!("note: Bandai Namco data absent, skipping");
         return;
     };
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().ends_with(".bvh.gz"))
-        .collect();
-    files.sort();
+    let files = bvh_files(&dir);
     let opts = LoadOptions::default();
     let first = ingest::load_file(&files[0], &opts).unwrap();
     let same: Vec<_> = files
@@ -872,12 +878,7 @@ fn bandai_namco_performers_keep_their_rest_offsets() {
         eprintln!("note: Bandai Namco data absent, skipping");
         return;
     };
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().ends_with(".bvh.gz"))
-        .collect();
-    files.sort();
+    let files = bvh_files(&dir);
     let opts = LoadOptions::default();
     // Four takes from each of the first three skeletons met, in file order.
     let mut skeletons: Vec<Vec<[f32; 3]>> = Vec::new();
