@@ -903,8 +903,10 @@ fn golden_queries_on_the_firmware_match_the_golden_file() {
     assert_eq!(run.numbers("GOLDEN", None)[0] as usize, g.queries.len());
     assert!(run.numbers("RAM", None)[0] as usize <= RAM_BUDGET);
     // Arena sizes the firmware planned are the golden file's.
+    // (Restores are not golden queries of their own; the golden blob has rotations, so each
+    // restore is followed by a rotation restore, which the golden file does not hold.)
     for r in run.records("JOB") {
-        if r[1] == "restore" {
+        if r[1] == "restore" || r[1] == "rotations" {
             continue;
         }
         let q: usize = r[2].parse().unwrap();
