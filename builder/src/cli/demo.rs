@@ -118,9 +118,17 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     );
     let path = args.out.join("completion.json");
     output::write(&path, &doc)?;
+    let mut wrote = vec!["completion.json"];
     if !doc.results.is_empty() {
         let rows: Vec<_> = doc.results.iter().map(|r| r.frames.clone()).collect();
         crate::render::filmstrip(&args.out.join("completion.png"), &rows, &doc.parents, 8)?;
+        wrote.push("completion.png");
+        // The bundled takes carry rotations: the results play on a character too.
+        if blob.rotations().is_some() {
+            let best = done.get(..1).unwrap_or(&[]);
+            output::write_results(&args.out.join("completion.bvh"), &blob, &doc, best)?;
+            wrote.push("completion.bvh");
+        }
     }
 
     // Prediction: 2 seconds after 10 observed frames.
@@ -150,6 +158,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         &futures,
     );
     output::write(&args.out.join("prediction.json"), &doc)?;
+    wrote.push("prediction.json");
     if !doc.results.is_empty() {
         let rows: Vec<_> = doc
             .results
@@ -158,10 +167,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             .map(|r| r.frames.clone())
             .collect();
         crate::render::filmstrip(&args.out.join("prediction.png"), &rows, &doc.parents, 8)?;
+        wrote.push("prediction.png");
     }
-    println!(
-        "wrote {0}/completion.json, {0}/completion.png, {0}/prediction.json, {0}/prediction.png",
-        args.out.display()
-    );
+    let dir = args.out.display();
+    let files: Vec<String> = wrote.iter().map(|f| format!("{dir}/{f}")).collect();
+    println!("wrote {}", files.join(", "));
     Ok(())
 }
