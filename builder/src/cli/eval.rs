@@ -3,11 +3,12 @@
 use crate::eval::completion::{self, CompletionProtocol};
 use crate::eval::pose_search::{self, PoseSearchProtocol};
 use crate::eval::prediction::{self, PredictionProtocol};
-use crate::eval::{prepare, DataSpec, Report};
+use crate::eval::{plot, prepare, DataSpec, Report};
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use mograph_runtime::search::SearchMode;
-use std::path::PathBuf;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
 
 /// Which table.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -78,6 +79,15 @@ pub struct EvalArgs {
     /// Pose-search code lengths.
     #[arg(long, value_delimiter = ',', default_value = "12,24,48,64,72,96")]
     pub code_bits: Vec<usize>,
+    /// Prediction: also run the graph search with these jump limits J (APD and ADE as J
+    /// varies: a second table, JSON under `graph.jumps.J`); the main table keeps J = 6.
+    #[arg(long, value_delimiter = ',')]
+    pub jumps: Vec<u8>,
+    /// Write PNG plots to `PREFIX-<plot>.png`: prediction with `--jumps`: `apd-ade`;
+    /// prediction and pose-search: `penalty-curve` (the graph's transition selection);
+    /// pose-search: `qps-map`.
+    #[arg(long, value_name = "PREFIX")]
+    pub plots: Option<PathBuf>,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
@@ -94,7 +104,118 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         crate::atomic::write(p, report.markdown.as_bytes())
             .with_context(|| format!("cannot write {}", p.display()))?;
     }
+    if let Some(prefix) = &a.plots {
+        for p in plots(&a, &report, prefix)? {
+            eprintln!("wrote {}", p.display());
+        }
+    }
     Ok(())
+}
+
+/// `PREFIX-name.png`.
+fn plot_path(prefix: &Path, name: &str) -> PathBuf {
+    let mut s = prefix.as_os_str().to_owned();
+    s.push(format!("-{name}.png"));
+    PathBuf::from(s)
+}
+
+/// Draws the plots of `report` (see `--plots`); the files written.
+pub fn plots(a: &EvalArgs, report: &Report, prefix: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let json = report.json();
+    let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let mut written = Vec::new();
+    if let Some(c) = &report.curve {
+        let path = plot_path(prefix, "penalty-curve");
+        let nodes = c.values.len();
+        plot::penalty_curve(
+            &path,
+            &format!("Transition selection: penalty reduction ({nodes} nodes picked in turn)"),
+            &c.values,
+            c.knee_k,
+            c.chosen_k,
+        )?;
+        written.push(path);
+    }
+    match a.kind {
+        Kind::Prediction => {
+            if let Some(by_j) = json["graph"]["jumps"].as_object() {
+                let mut pts: Vec<(u32, f64, f64)> = by_j
+                    .iter()
+                    .filter_map(|(k, v)| Some((k.parse().ok()?, num(&v["APD"]), num(&v["ADE"]))))
+                    .collect();
+                pts.sort_by_key(|p| p.0);
+                let refs: Vec<(&str, f64, f64)> = [
+                    ("zero velocity", "zero_velocity"),
+                    ("nearest neighbour", "nearest_neighbour"),
+                ]
+                .iter()
+                .map(|(label, key)| (*label, num(&json[key]["APD"]), num(&json[key]["ADE"])))
+                .collect();
+                let pr = &json["protocol"];
+                let path = plot_path(prefix, "apd-ade");
+                plot::apd_vs_ade(
+                    &path,
+                    &format!(
+                        "Prediction {}: APD vs ADE as J varies (H = {}, F = {}, K = {}, {} windows)",
+                        a.preset, pr["history"], pr["future"], pr["K"], pr["windows"]
+                    ),
+                    &pts,
+                    &refs,
+                )?;
+                written.push(path);
+            }
+        }
+        Kind::PoseSearch => {
+            let pr = &json["protocol"];
+            let series = |group: &str, unit: &str| -> Vec<(String, f64, f64)> {
+                let mut v: Vec<(usize, f64, f64)> = json["graph"][group]
+                    .as_object()
+                    .map(|m| {
+                        m.iter()
+                            .filter_map(|(k, v)| {
+                                Some((k.parse().ok()?, num(&v["mAP"]), num(&v["QPS"])))
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                v.sort_by_key(|p| p.0);
+                v.into_iter()
+                    .map(|(k, m, q)| (format!("{k} {unit}"), m, q))
+                    .collect()
+            };
+            let bits_name = format!("code length ({} clusters)", pr["default_clusters"]);
+            let clusters_name = format!("cluster count ({} bits)", pr["default_bits"]);
+            let s = [
+                plot::QpsSeries {
+                    name: &bits_name,
+                    points: series("code_bits", "bits"),
+                },
+                plot::QpsSeries {
+                    name: &clusters_name,
+                    points: series("clusters", "clusters"),
+                },
+            ];
+            let s: Vec<plot::QpsSeries> = s.into_iter().filter(|s| !s.points.is_empty()).collect();
+            let path = plot_path(prefix, "qps-map");
+            plot::qps_vs_map(
+                &path,
+                &format!(
+                    "Pose search: QPS vs mAP ({} queries, threshold {:.2} m, {} database frames)",
+                    pr["queries"],
+                    num(&pr["threshold_m"]),
+                    pr["database_frames"]
+                ),
+                &s,
+                (
+                    num(&json["brute_force"]["mAP"]),
+                    num(&json["brute_force"]["QPS"]),
+                ),
+            )?;
+            written.push(path);
+        }
+        Kind::Completion => {}
+    }
+    Ok(written)
 }
 
 /// Runs the evaluation `a` asks for.
@@ -128,6 +249,7 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     max_windows: a.windows,
                     train_stride: a.train_stride,
                     max_jumps: 6,
+                    sweep_jumps: a.jumps.clone(),
                 },
             )
         }

@@ -7,6 +7,7 @@
 
 pub mod completion;
 pub mod metrics;
+pub mod plot;
 pub mod pose_search;
 pub mod prediction;
 
@@ -39,6 +40,62 @@ pub struct EvalData {
     pub blob: Vec<u8>,
     /// Graph build seconds (0 when given).
     pub build_seconds: f64,
+    /// The transition selection's penalty-reduction curve (`None` when no graph was needed).
+    pub curve: Option<PenaltyCurve>,
+}
+
+/// The penalty-reduction curve of the greedy transition selection and the k it led to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PenaltyCurve {
+    /// F(A_k) for k = 1..=len.
+    pub values: Vec<f64>,
+    /// The knee of the curve.
+    pub knee_k: Option<usize>,
+    /// The k the build used (the knee, raised to connect the graph; unknown for a graph read
+    /// from a file, whose transition nodes also count the take ends).
+    pub chosen_k: Option<usize>,
+}
+
+impl PenaltyCurve {
+    /// From a graph just built.
+    pub fn of_graph(g: &crate::graph::Graph) -> Self {
+        PenaltyCurve {
+            values: g.penalty_curve.clone(),
+            knee_k: g.knee_k,
+            chosen_k: Some(g.chosen_k),
+        }
+    }
+
+    /// From a blob's stored curve (the knee recomputed).
+    pub fn of_blob(blob: &Blob) -> Self {
+        let c = blob.penalty_curve();
+        let values: Vec<f64> = (0..c.len())
+            .filter_map(|i| c.get(i))
+            .map(f64::from)
+            .collect();
+        PenaltyCurve {
+            knee_k: crate::graph::submodular::knee(&values),
+            values,
+            chosen_k: None,
+        }
+    }
+
+    /// Writes a summary under `protocol.transition_selection`.
+    pub fn note(&self, report: &mut Report) {
+        let last = self.values.last().copied().unwrap_or(f64::NAN);
+        let at = |k: Option<usize>| -> Value {
+            k.and_then(|k| self.values.get(k.wrapping_sub(1)))
+                .and_then(|v| serde_json::Number::from_f64(v / last))
+                .map_or(Value::Null, Value::Number)
+        };
+        let mut m = Map::new();
+        m.insert("curve_length".into(), self.values.len().into());
+        m.insert("knee_k".into(), self.knee_k.into());
+        m.insert("chosen_k".into(), self.chosen_k.into());
+        m.insert("F_fraction_at_knee".into(), at(self.knee_k));
+        m.insert("F_fraction_at_chosen".into(), at(self.chosen_k));
+        report.note("transition_selection", Value::Object(m));
+    }
 }
 
 impl EvalData {
@@ -90,16 +147,21 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
         );
     }
     let t = std::time::Instant::now();
-    let blob = match &spec.graph {
-        Some(g) => read_graph(g, train.fps)?,
+    let (blob, curve) = match &spec.graph {
+        Some(g) => {
+            let bytes = read_graph(g, train.fps)?;
+            let curve =
+                PenaltyCurve::of_blob(&Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?);
+            (bytes, Some(curve))
+        }
         None if build_graph => {
             let sp = crate::progress::spinner("building the graph from the train part");
             let sub = train.subset(|_| true);
             let r = pipeline::build_from(sub, &BuildOptions::default())?;
             sp.finish_and_clear();
-            r.blob
+            (r.blob, Some(PenaltyCurve::of_graph(&r.graph)))
         }
-        None => Vec::new(),
+        None => (Vec::new(), None),
     };
     Ok(EvalData {
         train,
@@ -110,6 +172,7 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
         } else {
             t.elapsed().as_secs_f64()
         },
+        curve,
     })
 }
 
@@ -167,6 +230,8 @@ pub struct Report {
     pub protocol: Map<String, Value>,
     /// Markdown text.
     pub markdown: String,
+    /// The graph's penalty-reduction curve, for the plot (summarised in `protocol`).
+    pub curve: Option<PenaltyCurve>,
 }
 
 impl Report {
@@ -283,6 +348,7 @@ mod tests {
                 max_windows: 8,
                 train_stride: 15,
                 max_jumps: 4,
+                sweep_jumps: vec![0, 2],
             },
         )
         .unwrap();
@@ -299,6 +365,14 @@ mod tests {
         );
         assert!(get(&p, &["graph", "MMADE"]) >= get(&p, &["graph", "ADE"]) - 1e-9);
         assert!(p.markdown.contains("| zero velocity |"));
+        // The J sweep: the table's J is one of its rows, the same numbers.
+        assert_eq!(
+            get(&p, &["graph", "jumps", "4", "APD"]),
+            get(&p, &["graph", "APD"])
+        );
+        let apd0 = get(&p, &["graph", "jumps", "0", "APD"]);
+        assert!(apd0.is_finite() && get(&p, &["graph", "jumps", "2", "ADE"]).is_finite());
+        assert!(p.markdown.contains("by jump limit J"));
 
         let c = completion::evaluate(
             &data,

@@ -80,6 +80,40 @@ fn encode(r: &BuildReport, index: Option<&IndexContents>) -> anyhow::Result<Vec<
     .encode()
 }
 
+/// The hashed feature of the index, measured: (its length, the numerical rank of its
+/// covariance) over up to `sample` database poses, evenly spread, aligned onto the first one
+/// the way the index aligns a cluster onto its centre. ITQ's PCA has at most `rank`
+/// informative directions; further bits are random projections (see `index::itq`).
+pub fn hashed_feature_dims(positions: &[[f32; 3]], joints: usize, sample: usize) -> (usize, usize) {
+    use linfa_linalg::eigh::Eigh;
+    let frames = positions.len() / joints.max(1);
+    if frames == 0 {
+        return (0, 0);
+    }
+    let pose = |f: usize| &positions[f * joints..(f + 1) * joints];
+    let centre = pose(0);
+    let n = frames.min(sample.max(2));
+    let rows: Vec<Vec<f32>> = (0..n)
+        .map(|i| crate::index::aligned_vector(pose(i * frames / n), centre))
+        .collect();
+    let dims = rows[0].len();
+    let mut v = ndarray::Array2::<f64>::zeros((n, dims));
+    for (mut r, x) in v.rows_mut().into_iter().zip(&rows) {
+        for (d, s) in r.iter_mut().zip(x) {
+            *d = *s as f64;
+        }
+    }
+    let mean = v.mean_axis(ndarray::Axis(0)).expect("rows");
+    let c = &v - &mean;
+    let cov = c.t().dot(&c) / (n as f64 - 1.0).max(1.0);
+    let Ok((vals, _)) = cov.eigh() else {
+        return (dims, dims);
+    };
+    let top = vals.iter().copied().fold(0.0f64, f64::max);
+    let rank = vals.iter().filter(|&&e| e > 1e-9 * top).count();
+    (dims, rank)
+}
+
 /// Runs `queries` through `mode`: (QPS, ranked frames per query).
 fn run_queries(
     blob: &Blob,
@@ -195,6 +229,13 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         p.threshold,
         p.list
     );
+    let (dims, rank) = hashed_feature_dims(&built.db.positions, j, 4000);
+    md += &format!(
+        "Hashed feature: {j} joints x 3 = {dims} aligned coordinates, covariance rank {rank} (measured on 4000 database poses), so ITQ's PCA gives at most {rank} learned bits; bits beyond that are seeded random projections. Codes are u64: more than {MAX_CODE_BITS} bits (72, 96) would need a wider code in the runtime and the blob format.\n\n"
+    );
+    report.note("hashed_dims", dims);
+    report.note("hashed_rank", rank);
+    report.note("joints", j);
     md += "| setting | mAP | P@5 | P@10 | QPS | QPS vs brute force | mAP vs brute force |\n|---|---:|---:|---:|---:|---:|---:|\n";
     md += &format!(
         "| brute force | {} | {} | {} | {:.0} | 1x | 100% |\n",
@@ -272,8 +313,13 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     report.note("median_positives", median_pos);
     report.note("database_frames", frames);
     report.note("list", p.list);
+    report.note("default_clusters", p.default_clusters);
+    report.note("default_bits", p.default_bits);
     report.note("probes", probes);
     report.note("rerank", rerank);
     report.markdown = md;
+    let curve = super::PenaltyCurve::of_graph(&built.graph);
+    curve.note(&mut report);
+    report.curve = Some(curve);
     Ok(report)
 }

@@ -26,8 +26,11 @@ pub struct PredictionProtocol {
     pub max_windows: usize,
     /// Stride of the training windows the nearest-neighbour baseline retrieves from.
     pub train_stride: usize,
-    /// Jump limit of the graph search.
+    /// Jump limit of the graph search (the table's J).
     pub max_jumps: u8,
+    /// More jump limits to run the graph search with (APD and ADE as J varies, reported
+    /// under `graph.jumps.J`); empty for the table alone.
+    pub sweep_jumps: Vec<u8>,
 }
 
 /// A preset: rate, H, F.
@@ -103,26 +106,58 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
 
     let blob = data.blob()?;
     ensure!(blob.joints() == j, "graph and data joint counts differ");
-    let options = PredictionOptions {
-        max_jumps: p.max_jumps,
-        ..Default::default()
+    // The jump limits to run: the table's J first, then the rest of the sweep.
+    let mut sweep: Vec<u8> = vec![p.max_jumps];
+    for &jj in &p.sweep_jumps {
+        if !sweep.contains(&jj) {
+            sweep.push(jj);
+        }
+    }
+    // Metrics of one method on one window: [APD, ADE, FDE, MMADE, MMFDE], `None` when the
+    // method returned nothing.
+    let score = |i: usize, samples: &[Vec<f32>]| -> Option<[f64; 5]> {
+        if samples.is_empty() {
+            return None;
+        }
+        let sm: Vec<&[f32]> = samples.iter().map(|v| v.as_slice()).collect();
+        let group: Vec<&[f32]> = groups[i].iter().map(|&g| truths[g].as_slice()).collect();
+        let (mma, mmf) = multimodal(&sm, &group, dims);
+        Some([
+            apd(&sm),
+            ade(&sm, &truths[i], dims),
+            fde(&sm, &truths[i], dims),
+            mma,
+            mmf,
+        ])
     };
     let bar = crate::progress::bar(starts.len() as u64, "prediction windows");
     struct Row {
-        graph: Vec<Vec<f32>>,
-        nn: Vec<Vec<f32>>,
+        /// Per J of `sweep`: metrics and futures returned.
+        graph: Vec<(Option<[f64; 5]>, usize)>,
+        zero: Option<[f64; 5]>,
+        nn: Option<[f64; 5]>,
     }
     let rows: Vec<anyhow::Result<Row>> = starts
         .par_iter()
-        .map(|&s| {
+        .enumerate()
+        .map(|(i, &s)| {
             let w = window(s);
             let hist = &w[..h * j];
             // The method: K futures from the graph, restored from the last observed pose.
-            let futures = query::predict(&blob, hist, f as u32, k, options, Default::default())?;
-            let graph = futures
-                .iter()
-                .map(|m| root_relative(&m.frames[j..], j))
-                .collect();
+            let mut graph = Vec::with_capacity(sweep.len());
+            for &jumps in &sweep {
+                let options = PredictionOptions {
+                    max_jumps: jumps,
+                    ..Default::default()
+                };
+                let futures =
+                    query::predict(&blob, hist, f as u32, k, options, Default::default())?;
+                let samples: Vec<Vec<f32>> = futures
+                    .iter()
+                    .map(|m| root_relative(&m.frames[j..], j))
+                    .collect();
+                graph.push((score(i, &samples), samples.len()));
+            }
             // Nearest neighbour: futures of the K training histories nearest in the local
             // frame of the last history pose, carried into this window's frame.
             let (q, facing) = local_history(hist, j, h);
@@ -136,7 +171,7 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
                 .collect();
             let kk = k.min(d.len());
             d.select_nth_unstable_by(kk - 1, |a, b| a.0.total_cmp(&b.0));
-            let nn = d[..kk]
+            let nn: Vec<Vec<f32>> = d[..kk]
                 .iter()
                 .map(|&(_, i)| {
                     let ts = train_starts[i];
@@ -149,68 +184,74 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
                     root_relative(&fut, j)
                 })
                 .collect();
+            let zero = score(i, &[lasts[i].repeat(f)]);
             bar.inc(1);
-            Ok(Row { graph, nn })
+            Ok(Row {
+                graph,
+                zero,
+                nn: score(i, &nn),
+            })
         })
         .collect();
     bar.finish_and_clear();
     let rows: Vec<Row> = rows.into_iter().collect::<anyhow::Result<_>>()?;
 
-    let mut report = Report::default();
-    let mut returned = 0usize;
-    let methods = ["graph", "zero_velocity", "nearest_neighbour"];
-    let mut sums = [[0.0f64; 5]; 3];
-    let mut counted = [0usize; 3];
-    for i in 0..starts.len() {
-        let zero: Vec<f32> = lasts[i].repeat(f);
-        let samples: [Vec<&[f32]>; 3] = [
-            rows[i].graph.iter().map(|v| v.as_slice()).collect(),
-            vec![zero.as_slice()],
-            rows[i].nn.iter().map(|v| v.as_slice()).collect(),
-        ];
-        returned += rows[i].graph.len();
-        let group: Vec<&[f32]> = groups[i].iter().map(|&g| truths[g].as_slice()).collect();
-        for m in 0..3 {
-            let sm = &samples[m];
-            if sm.is_empty() {
-                continue;
-            }
-            let (mma, mmf) = multimodal(sm, &group, dims);
-            let v = [
-                apd(sm),
-                ade(sm, &truths[i], dims),
-                fde(sm, &truths[i], dims),
-                mma,
-                mmf,
-            ];
-            for (a, b) in sums[m].iter_mut().zip(v) {
+    // Means over the windows a method returned something for (NaN when none).
+    let mean = |get: &dyn Fn(&Row) -> Option<[f64; 5]>| -> ([f64; 5], usize) {
+        let mut sum = [0.0f64; 5];
+        let mut n = 0usize;
+        for v in rows.iter().filter_map(get) {
+            for (a, b) in sum.iter_mut().zip(v) {
                 *a += b;
             }
-            counted[m] += 1;
+            n += 1;
         }
-    }
+        let m = sum.map(|x| if n == 0 { f64::NAN } else { x / n as f64 });
+        (m, n)
+    };
+    let mut report = Report::default();
     let names = ["APD", "ADE", "FDE", "MMADE", "MMFDE"];
     let mut md = "| method | APD | ADE | FDE | MMADE | MMFDE |\n|---|---:|---:|---:|---:|---:|\n"
         .to_string();
-    let label = [
-        "graph search (this)",
-        "zero velocity",
-        "nearest neighbour (K training futures)",
+    let (g, g_counted) = mean(&|r: &Row| r.graph[0].0);
+    let table = [
+        ("graph", "graph search (this)", g),
+        ("zero_velocity", "zero velocity", mean(&|r: &Row| r.zero).0),
+        (
+            "nearest_neighbour",
+            "nearest neighbour (K training futures)",
+            mean(&|r: &Row| r.nn).0,
+        ),
     ];
-    for m in 0..3 {
-        let n = counted[m].max(1) as f64;
-        let mut row = format!("| {} |", label[m]);
-        for (c, name) in names.iter().enumerate() {
-            let v = if counted[m] == 0 {
-                f64::NAN
-            } else {
-                sums[m][c] / n
-            };
-            report.set(methods[m], &[name], v);
-            row += &format!(" {} |", cell(v, 3));
+    for (key, label, v) in table {
+        let mut row = format!("| {label} |");
+        for (name, x) in names.iter().zip(v) {
+            report.set(key, &[name], x);
+            row += &format!(" {} |", cell(x, 3));
         }
         md += &row;
         md += "\n";
+    }
+    let returned: usize = rows.iter().map(|r| r.graph[0].1).sum();
+    if sweep.len() > 1 {
+        let mut order: Vec<usize> = (0..sweep.len()).collect();
+        order.sort_by_key(|&c| sweep[c]);
+        md += "\nGraph search by jump limit J (same windows; the table above uses J = ";
+        md += &format!("{}):\n\n| J | APD | ADE | FDE | MMADE | MMFDE | futures per window | windows with none |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n", p.max_jumps);
+        for c in order {
+            let (v, n) = mean(&|r: &Row| r.graph[c].0);
+            let key = sweep[c].to_string();
+            let got: usize = rows.iter().map(|r| r.graph[c].1).sum();
+            let mut row = format!("| {} |", sweep[c]);
+            for (name, x) in names.iter().zip(v) {
+                report.set("graph", &["jumps", &key, name], x);
+                row += &format!(" {} |", cell(x, 3));
+            }
+            let per = got as f64 / starts.len() as f64;
+            report.set("graph", &["jumps", &key, "futures_returned"], per);
+            row += &format!(" {per:.1} | {} |\n", starts.len() - n);
+            md += &row;
+        }
     }
     let mean_returned = returned as f64 / starts.len() as f64;
     report.set("graph", &["futures_returned"], mean_returned);
@@ -223,7 +264,8 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
     report.note("tau", p.tau);
     report.note("mean_group_size", mean_group);
     report.note("train_windows", train_starts.len());
-    report.note("graph_windows_with_no_future", starts.len() - counted[0]);
+    report.note("graph_windows_with_no_future", starts.len() - g_counted);
+    report.note("max_jumps", p.max_jumps);
     report.markdown = format!(
         "{} test windows (of {} with stride H = {h}; H = {h}, F = {f} at {} fps), K = {k}; root-relative metres, root dropped; MM ground truth: last history pose within {} (mean group size {:.1}); graph returned {:.1} futures per window on average (of {k}); nearest neighbour retrieves from {} training windows.\n\n{md}",
         starts.len(),
@@ -234,5 +276,9 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
         mean_returned,
         train_starts.len()
     );
+    if let Some(c) = &data.curve {
+        c.note(&mut report);
+        report.curve = Some(c.clone());
+    }
     Ok(report)
 }
