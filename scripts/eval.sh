@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates the `mograph eval` tables of BENCHMARKS.md (between the eval markers) from
-# ../shared/data, and keeps every table's JSON and markdown under out/eval/.
+# ../shared/data, and keeps every table's JSON and markdown under out/eval/. The plots
+# (`--plots`) go to docs/plots/ and are linked under their table.
 #   scripts/eval.sh [DATA]          NET=path/to/section.mgtn for the transition-network column
 #
 # Splits (held-out takes are never in the graph):
@@ -14,7 +15,8 @@ cd "$(dirname "$0")/.."
 DATA=$(realpath "${1:-../shared/data}")
 NET=${NET:-/tmp/bn_section.bin}
 OUT=out/eval
-mkdir -p "$OUT"
+mkdir -p "$OUT" docs/plots
+rm -f docs/plots/*.png # every plot is redrawn by the runs below (their --plots)
 cargo build -q --release -p mograph
 M=./target/release/mograph
 
@@ -47,12 +49,12 @@ BNN=(--train "@$OUT/bn-net-train.txt" --test "@$OUT/bn-net-test.txt")
 CMU=(--train "@$OUT/cmu-train.txt" --test "@$OUT/cmu-test.txt")
 
 run bn-prediction-h36m prediction "${BN[@]}" --preset h36m
-run cmu-prediction-h36m prediction "${CMU[@]}" --preset h36m --windows 400
+run cmu-prediction-h36m prediction "${CMU[@]}" --preset h36m --windows 400 --jumps 0,1,2,4,6 --plots docs/plots/cmu-prediction-h36m
 run cmu-prediction-humaneva prediction "${CMU[@]}" --preset humaneva --windows 400
 run bn-completion completion "${BN[@]}" --fps 30 --windows 300 --pairs 20
 run bn-net-completion completion "${BNN[@]}" --fps 30 --windows 300 --pairs 20 "${net_args[@]}"
 run cmu-completion completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 "${net_args[@]}"
-run bn-pose-search pose-search "${BN[@]}" --queries 1000 --threshold 0.05
+run bn-pose-search pose-search "${BN[@]}" --queries 1000 --threshold 0.05 --plots docs/plots/bn-pose-search
 
 # Assemble the BENCHMARKS.md section.
 sec=$OUT/section.md
@@ -68,6 +70,10 @@ sec=$OUT/section.md
     echo "\`$(cat "$OUT/$name.cmd")\` ($(cat "$OUT/$name.seconds") s; JSON: \`out/eval/$name.json\`)"
     echo
     cat "$OUT/$name.md"
+    for png in $(ls docs/plots/"$name"-*.png 2> /dev/null); do
+      echo
+      echo "![$name: $(basename "$png" .png | sed "s/^$name-//")]($png)"
+    done
   done
   echo
   echo "<!-- eval:end -->"

@@ -327,6 +327,35 @@ mod tests {
     fn eval_end_to_end_on_bundled_data() {
         let data = prepare(&spec(30.0), true).unwrap();
         assert!(data.test.sequences.len() == 2 && data.train.sequences.len() == 6);
+        // The penalty-reduction curve of the real graph's transition selection: F rises,
+        // each pick's marginal gain is no larger than the one before (lazy greedy on a
+        // submodular objective), and the knee and the k used lie on it.
+        let curve = data.curve.clone().expect("a built graph has a curve");
+        assert!(curve.values.len() > 20, "{}", curve.values.len());
+        let tol = 1e-9 * curve.values.last().unwrap();
+        let mut prev = (0.0, f64::INFINITY);
+        for (k, &f) in curve.values.iter().enumerate() {
+            let gain = f - prev.0;
+            assert!(gain > 0.0, "F not increasing at k = {}", k + 1);
+            assert!(
+                gain <= prev.1 + tol,
+                "gain grew at k = {}: {gain} > {}",
+                k + 1,
+                prev.1
+            );
+            prev = (f, gain);
+        }
+        let (knee, chosen) = (curve.knee_k.unwrap(), curve.chosen_k.unwrap());
+        assert!(knee >= 1 && knee <= chosen && chosen <= curve.values.len());
+        // The curve stored in the blob is the same one (as f32), with the same knee.
+        let stored = PenaltyCurve::of_blob(&data.blob().unwrap());
+        assert_eq!(stored.values.len(), curve.values.len());
+        assert_eq!(stored.knee_k, curve.knee_k);
+        // The plot of it is written.
+        let png = tempfile::tempdir().unwrap();
+        let path = png.path().join("curve.png");
+        plot::penalty_curve(&path, "curve", &curve.values, curve.knee_k, curve.chosen_k).unwrap();
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
         // A graph at another rate than the data is refused with both rates named.
         let dir = tempfile::tempdir().unwrap();
         let g = dir.path().join("g.mgb");

@@ -78,7 +78,7 @@ pub fn apd_vs_ade(
             .iter()
             .map(|p| p.2)
             .chain(references.iter().map(|r| r.2)),
-        0.08,
+        0.15,
     );
     let (_, y1) = padded(
         graph
@@ -98,6 +98,7 @@ pub fn apd_vs_ade(
         .configure_mesh()
         .x_desc("ADE (m, lower is better)")
         .y_desc("APD (m, higher is more diverse)")
+        .light_line_style(WHITE)
         .label_style((FONT, 16))
         .axis_desc_style((FONT, 18))
         .draw()
@@ -163,6 +164,8 @@ pub fn penalty_curve(
         .configure_mesh()
         .x_desc("transition nodes selected, k (greedy order)")
         .y_desc("penalty reduction F(A_k) / F(all)")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .light_line_style(WHITE)
         .label_style((FONT, 16))
         .axis_desc_style((FONT, 18))
         .draw()
@@ -260,6 +263,7 @@ pub fn qps_vs_map(
         .configure_mesh()
         .x_desc("mAP")
         .y_desc("queries per second (one thread, log scale)")
+        .light_line_style(WHITE)
         .label_style((FONT, 16))
         .axis_desc_style((FONT, 18))
         .y_label_formatter(&|v| format!("{v:.0}"))
