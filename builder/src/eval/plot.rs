@@ -109,11 +109,30 @@ pub fn apd_vs_ade(
         .map_err(err)?
         .label("graph search, jump limit J")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], METHOD.stroke_width(2)));
+    // Neighbouring J with (almost) the same point share one label: "J = 2, 4, 6".
+    let mut labels: Vec<(Vec<u32>, f64, f64)> = Vec::new();
+    for &(j, apd, ade) in graph {
+        match labels.last_mut() {
+            Some((js, y, x))
+                if (ade - *x).abs() < 0.02 * (x1 - x0) && (apd - *y).abs() < 0.03 * y1 =>
+            {
+                js.push(j)
+            }
+            _ => labels.push((vec![j], apd, ade)),
+        }
+    }
     chart
-        .draw_series(graph.iter().map(|&(j, apd, ade)| {
-            EmptyElement::at((ade, apd))
-                + Circle::new((0, 0), 5, METHOD.filled())
-                + Text::new(format!("J = {j}"), (8, -18), (FONT, 15))
+        .draw_series(
+            graph
+                .iter()
+                .map(|&(_, apd, ade)| Circle::new((ade, apd), 5, METHOD.filled())),
+        )
+        .map_err(err)?;
+    chart
+        .draw_series(labels.iter().map(|(js, apd, ade)| {
+            let js: Vec<String> = js.iter().map(|j| j.to_string()).collect();
+            EmptyElement::at((*ade, *apd))
+                + Text::new(format!("J = {}", js.join(", ")), (8, -18), (FONT, 15))
         }))
         .map_err(err)?;
     for (i, &(name, apd, ade)) in references.iter().enumerate() {
@@ -130,7 +149,7 @@ pub fn apd_vs_ade(
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(SeriesLabelPosition::LowerRight)
         .label_font((FONT, 16))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
@@ -278,12 +297,13 @@ pub fn qps_vs_map(
             .map_err(err)?
             .label(s.name.to_string())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-        let below = i % 2 == 1;
+        // first series labelled above left of its points, the second below right
+        let at = if i % 2 == 0 { (-70, -22) } else { (8, 6) };
         chart
             .draw_series(s.points.iter().map(|(label, map, qps)| {
                 EmptyElement::at((*map, *qps))
                     + Circle::new((0, 0), 5, c.filled())
-                    + Text::new(label.clone(), (8, if below { 6 } else { -20 }), (FONT, 15))
+                    + Text::new(label.clone(), at, (FONT, 15))
             }))
             .map_err(err)?;
     }
@@ -299,7 +319,7 @@ pub fn qps_vs_map(
         .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, c.filled()));
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(SeriesLabelPosition::LowerLeft)
         .label_font((FONT, 16))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
