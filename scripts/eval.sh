@@ -17,7 +17,7 @@ NET=${NET:-/tmp/bn_section.bin}
 OUT=out/eval
 mkdir -p "$OUT" docs/plots
 rm -f docs/plots/*.png # every plot is redrawn by the runs below (their --plots)
-cargo build -q --release -p mograph
+cargo build -q --release -p mograph --no-default-features # eval needs no training (burn)
 M=./target/release/mograph
 
 bn=$DATA/bandai-namco-research
