@@ -18,7 +18,7 @@ use super::plan::{PathPlan, Segment, MAX_JUMPS};
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{edge_kind, Blob, MAX_JOINTS};
 use crate::error::Error;
-use crate::pose::pose_distance;
+use crate::pose::{align, Yaw};
 
 /// A partial path entering a take.
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -126,6 +126,7 @@ impl BeamParams {
         plan.take::<Done>(self.finished as usize);
         if self.spread_pool > 0 {
             plan.take::<f32>(self.finished as usize);
+            plan.take::<[f32; 2]>(self.finished as usize);
         }
     }
 
@@ -386,9 +387,15 @@ pub fn search(
 }
 
 /// Farthest-point selection on end poses over `pool` (cheapest first): the cheapest path,
-/// then each time the path whose end pose is farthest (floor-aligned pose distance) from
-/// every end pose picked so far, skipping paths that mostly repeat a picked one. Work:
-/// `K * |pool|` pose distances.
+/// then each time the path whose end pose is farthest from every end pose picked so far,
+/// skipping paths that mostly repeat a picked one. Work: `K * |pool|` pose distances.
+///
+/// End poses are compared root-relative and turned as the restore turns them: every start
+/// aligned onto the first candidate's start, every jump's target onto the frame it leaves
+/// (rotations about the vertical commute, so only the summed yaw matters). A future that
+/// turns the character round then differs from one that walks on, as it does in the
+/// restored motion (and in APD, which compares root-relative poses); the floor-aligned
+/// distance used before made them equal, so jumps added no diversity.
 #[allow(clippy::too_many_arguments)]
 fn spread_ends(
     blob: &Blob,
@@ -401,10 +408,46 @@ fn spread_ends(
     arena: &mut Arena,
 ) -> Result<usize, Error> {
     let far = arena.take::<f32>(pool.len())?;
+    let turn = arena.take::<[f32; 2]>(pool.len())?;
     far.fill(f32::INFINITY);
     let j = blob.joints();
-    let mut picked = [[0.0f32; 3]; MAX_JOINTS];
-    let mut other = [[0.0f32; 3]; MAX_JOINTS];
+    let mut a = [[0.0f32; 3]; MAX_JOINTS];
+    let mut b = [[0.0f32; 3]; MAX_JOINTS];
+    let mut reference = [[0.0f32; 3]; MAX_JOINTS];
+    let mut have_reference = false;
+    for (t, d) in turn.iter_mut().zip(pool) {
+        *t = [1.0, 0.0];
+        let Some(plan) = rebuild(entries, q, level_len, d) else {
+            continue;
+        };
+        let mut yaw = Yaw::IDENTITY;
+        let mut prev_last = 0u32;
+        for (k, seg) in plan.segments().iter().enumerate() {
+            if blob.pose(seg.first as usize, &mut a).is_none() {
+                break;
+            }
+            let onto = if k == 0 {
+                if !have_reference {
+                    reference = a;
+                    have_reference = true;
+                }
+                Some(&reference)
+            } else if blob
+                .pose(prev_last.saturating_add(1) as usize, &mut b)
+                .is_some()
+            {
+                Some(&b)
+            } else {
+                None
+            };
+            if let Some(onto) = onto {
+                let r = align(a.get(..j).unwrap_or(&[]), onto.get(..j).unwrap_or(&[])).yaw;
+                yaw = r.then(yaw);
+            }
+            prev_last = seg.last;
+        }
+        *t = [yaw.cos, yaw.sin];
+    }
     let mut written = 0usize;
     while written < out.len() {
         // The candidate farthest from the picks (the first, cheapest, on ties); -1 = used.
@@ -416,11 +459,11 @@ fn spread_ends(
                 best_far = *f;
             }
         }
-        let Some(b) = best else { break };
-        if let Some(f) = far.get_mut(b) {
+        let Some(bi) = best else { break };
+        if let Some(f) = far.get_mut(bi) {
             *f = -1.0;
         }
-        let Some(d) = pool.get(b) else { break };
+        let Some(d) = pool.get(bi) else { break };
         let Some(plan) = rebuild(entries, q, level_len, d) else {
             continue;
         };
@@ -435,23 +478,44 @@ fn spread_ends(
             *slot = plan;
             written = written.saturating_add(1);
         }
-        if blob.pose(d.end_frame as usize, &mut picked).is_none() {
+        let t = turn.get(bi).copied().unwrap_or([1.0, 0.0]);
+        if !turned_end(blob, d.end_frame, t, &mut a) {
             continue;
         }
-        for (f, c) in far.iter_mut().zip(pool) {
-            if *f < 0.0 || blob.pose(c.end_frame as usize, &mut other).is_none() {
+        for ((f, c), t) in far.iter_mut().zip(pool).zip(turn.iter()) {
+            if *f < 0.0 || !turned_end(blob, c.end_frame, *t, &mut b) {
                 continue;
             }
-            let dist = pose_distance(
-                picked.get(..j).unwrap_or(&[]),
-                other.get(..j).unwrap_or(&[]),
-            );
+            let mut sq = 0.0f32;
+            for (x, y) in a.iter().zip(b.iter()).take(j) {
+                let (dx, dy, dz) = (x[0] - y[0], x[1] - y[1], x[2] - y[2]);
+                sq += dx * dx + dy * dy + dz * dz;
+            }
+            let dist = libm::sqrtf(sq / j.max(1) as f32);
             if dist < *f {
                 *f = dist;
             }
         }
     }
     Ok(written)
+}
+
+/// The pose of `frame` relative to its root (joint 0), turned by `yaw` (`[cos, sin]`).
+fn turned_end(blob: &Blob, frame: u32, yaw: [f32; 2], out: &mut [[f32; 3]; MAX_JOINTS]) -> bool {
+    if blob.pose(frame as usize, out).is_none() {
+        return false;
+    }
+    let y = Yaw {
+        cos: yaw[0],
+        sin: yaw[1],
+    };
+    let Some(root) = out.first().copied() else {
+        return false;
+    };
+    for p in out.iter_mut().take(blob.joints()) {
+        *p = y.apply([p[0] - root[0], p[1] - root[1], p[2] - root[2]]);
+    }
+    true
 }
 
 /// Follows parent links from a finished entry back to level 0.

@@ -167,11 +167,27 @@ impl PredictionJob<'_, '_, '_> {
             out: pool,
         }
         .run(arena)?;
+        // Keep only matches a future can leave from (see `can_go_on`), in order.
+        let mut kept = 0usize;
+        for i in 0..n.min(pool.len()) {
+            let Some(m) = pool.get(i).copied() else { break };
+            if can_go_on(blob, m.frame, self.horizon, o.max_jumps > 0) {
+                if let Some(slot) = pool.get_mut(kept) {
+                    *slot = m;
+                }
+                kept = kept.saturating_add(1);
+            }
+        }
+        // Starts of one take closer than `(1 - max_overlap)` of the future would give
+        // jump-free futures that the diversity rule drops as repeats of each other: keep
+        // them that far apart (and at least two segments, as for completion).
+        let frames = self.horizon.saturating_add(1) as f32;
+        let overlap_gap = libm::ceilf((1.0 - o.max_overlap) * frames) as u32;
         let n = spread(
             blob,
             pool,
-            n,
-            (o.min_segment as u32).saturating_mul(2),
+            kept,
+            (o.min_segment as u32).saturating_mul(2).max(overlap_gap),
             MAX_SPREAD,
         );
 
@@ -246,4 +262,54 @@ impl PredictionJob<'_, '_, '_> {
             arena,
         )
     }
+}
+
+/// Whether a future of `horizon` frames can start on database frame `frame`: its take
+/// still plays them, or (when jumps are allowed) a transition node follows it in the take
+/// with a transition into a take that plays the rest. Matches on a take's last frames (a
+/// pose many takes end on, say) are otherwise dead ends that fill the start slots and give
+/// no future at all; their transitions often lead to other takes' ends too, hence the one
+/// step of look-ahead. Work: the nodes of one take and their edges.
+fn can_go_on(blob: &Blob, frame: u32, horizon: u32, jumps: bool) -> bool {
+    let plays = |f: u32, frames: u32| {
+        blob.sequence_of_frame(f).is_some_and(|s| {
+            let last = s.first_frame.saturating_add(s.frames).saturating_sub(1);
+            last.saturating_sub(f) >= frames
+        })
+    };
+    if plays(frame, horizon) {
+        return true;
+    }
+    let Some(seq) = blob.sequence_of_frame(frame) else {
+        return false;
+    };
+    if !jumps {
+        return false;
+    }
+    let seq_last = seq.first_frame.saturating_add(seq.frames).saturating_sub(1);
+    let Some(mut n) = blob.node_at_or_after(&seq, frame.saturating_add(1)) else {
+        return false;
+    };
+    let last_node = seq.first_node.saturating_add(seq.nodes.saturating_sub(1));
+    while n <= last_node {
+        let Some(nf) = blob.node_frame(n) else { break };
+        if nf > seq_last {
+            break;
+        }
+        // The last node may lie before `frame` (node_at_or_after clamps): no way on there.
+        if nf > frame {
+            // Frames still to play after jumping from `nf` (its own frame is not played).
+            let rest = horizon.saturating_sub(nf.saturating_sub(frame));
+            let on = blob.edges(n).any(|e| {
+                e.kind == crate::blob::edge_kind::TRANSITION
+                    && blob.node_frame(e.target).is_some_and(|t| plays(t, rest))
+            });
+            if on {
+                return true;
+            }
+        }
+        let Some(after) = n.checked_add(1) else { break };
+        n = after;
+    }
+    false
 }
