@@ -126,7 +126,7 @@ impl BeamParams {
         plan.take::<Done>(self.finished as usize);
         if self.spread_pool > 0 {
             plan.take::<f32>(self.finished as usize);
-            plan.take::<[f32; 2]>(self.finished as usize);
+            plan.take::<[[f32; 2]; SAMPLES]>(self.finished as usize);
         }
     }
 
@@ -346,7 +346,18 @@ pub fn search(
         }
     }
 
-    // Cheapest first, skipping paths that mostly repeat a better one.
+    // Cheapest first, skipping paths that mostly repeat a better one. Futures (a horizon
+    // goal) all branch from the present, so for them only frames shared after two paths
+    // part count (see `PathPlan::overlap_after_branch`).
+    let branching = matches!(goal, Goal::Horizon(_));
+    let repeats = move |a: &PathPlan, b: &PathPlan| {
+        let shared = if branching {
+            a.overlap_after_branch(b)
+        } else {
+            a.overlap(b)
+        };
+        shared > p.max_overlap
+    };
     sort_ascending(done, n_done);
     let mut written = 0usize;
     let mut first_rest = 0usize;
@@ -358,9 +369,9 @@ pub fn search(
             q,
             &level_len,
             done.get(..pool).unwrap_or(&[]),
-            p,
             out,
             arena,
+            &repeats,
         )?;
         first_rest = pool;
     }
@@ -371,10 +382,7 @@ pub fn search(
         let Some(plan) = rebuild(entries, q, &level_len, d) else {
             continue;
         };
-        let dup = out
-            .iter()
-            .take(written)
-            .any(|o| plan.overlap(o) > p.max_overlap);
+        let dup = out.iter().take(written).any(|o| repeats(&plan, o));
         if dup {
             continue;
         }
@@ -386,16 +394,20 @@ pub fn search(
     Ok(written)
 }
 
-/// Farthest-point selection on end poses over `pool` (cheapest first): the cheapest path,
-/// then each time the path whose end pose is farthest from every end pose picked so far,
-/// skipping paths that mostly repeat a picked one. Work: `K * |pool|` pose distances.
+/// Poses per future that the diversity pass compares, evenly spaced, the last one last.
+const SAMPLES: usize = 4;
+
+/// Diverse futures from `pool` (cheapest first): the cheapest, then each time the one
+/// farthest on average from those picked (greedy on the mean pairwise distance, the APD
+/// that prediction is judged by), skipping paths that mostly repeat a picked one. Work:
+/// `K * |pool| * SAMPLES` pose distances.
 ///
-/// End poses are compared root-relative and turned as the restore turns them: every start
-/// aligned onto the first candidate's start, every jump's target onto the frame it leaves
-/// (rotations about the vertical commute, so only the summed yaw matters). A future that
-/// turns the character round then differs from one that walks on, as it does in the
-/// restored motion (and in APD, which compares root-relative poses); the floor-aligned
-/// distance used before made them equal, so jumps added no diversity.
+/// Two futures are compared on [`SAMPLES`] poses along them, root-relative and turned as
+/// the restore turns them: every start aligned onto the first candidate's start, every
+/// jump's target onto the frame it leaves (rotations about the vertical commute, so only
+/// the summed yaw matters). Comparing only floor-aligned end poses, as before, made a
+/// future that turns round equal to one that walks on, and let a jump that changes the
+/// last pose a little displace a different start: APD fell as J grew.
 #[allow(clippy::too_many_arguments)]
 fn spread_ends(
     blob: &Blob,
@@ -403,25 +415,28 @@ fn spread_ends(
     q: usize,
     level_len: &[usize],
     pool: &[Done],
-    p: &BeamParams,
     out: &mut [PathPlan],
     arena: &mut Arena,
+    repeats: &dyn Fn(&PathPlan, &PathPlan) -> bool,
 ) -> Result<usize, Error> {
     let far = arena.take::<f32>(pool.len())?;
-    let turn = arena.take::<[f32; 2]>(pool.len())?;
-    far.fill(f32::INFINITY);
+    let turn = arena.take::<[[f32; 2]; SAMPLES]>(pool.len())?;
+    far.fill(0.0);
     let j = blob.joints();
     let mut a = [[0.0f32; 3]; MAX_JOINTS];
     let mut b = [[0.0f32; 3]; MAX_JOINTS];
     let mut reference = [[0.0f32; 3]; MAX_JOINTS];
     let mut have_reference = false;
     for (t, d) in turn.iter_mut().zip(pool) {
-        *t = [1.0, 0.0];
+        *t = [[1.0, 0.0]; SAMPLES];
         let Some(plan) = rebuild(entries, q, level_len, d) else {
             continue;
         };
+        // The summed yaw up to each segment, written to the samples that fall in it.
         let mut yaw = Yaw::IDENTITY;
         let mut prev_last = 0u32;
+        let mut played = 0u32;
+        let total = plan.frames();
         for (k, seg) in plan.segments().iter().enumerate() {
             if blob.pose(seg.first as usize, &mut a).is_none() {
                 break;
@@ -444,13 +459,22 @@ fn spread_ends(
                 let r = align(a.get(..j).unwrap_or(&[]), onto.get(..j).unwrap_or(&[])).yaw;
                 yaw = r.then(yaw);
             }
+            let next = played.saturating_add(seg.len());
+            for (i, slot) in t.iter_mut().enumerate() {
+                let at = sample_offset(total, i);
+                if at >= played && at < next {
+                    *slot = [yaw.cos, yaw.sin];
+                }
+            }
+            played = next;
             prev_last = seg.last;
         }
-        *t = [yaw.cos, yaw.sin];
     }
     let mut written = 0usize;
+    let mut picked = [[[0.0f32; 3]; MAX_JOINTS]; SAMPLES];
     while written < out.len() {
-        // The candidate farthest from the picks (the first, cheapest, on ties); -1 = used.
+        // The candidate farthest on average from the picks (the first, cheapest, on
+        // ties); -1 = used.
         let mut best: Option<usize> = None;
         let mut best_far = -1.0f32;
         for (i, f) in far.iter().enumerate() {
@@ -467,41 +491,81 @@ fn spread_ends(
         let Some(plan) = rebuild(entries, q, level_len, d) else {
             continue;
         };
-        if out
-            .iter()
-            .take(written)
-            .any(|o| plan.overlap(o) > p.max_overlap)
-        {
+        if out.iter().take(written).any(|o| repeats(&plan, o)) {
             continue;
         }
         if let Some(slot) = out.get_mut(written) {
             *slot = plan;
             written = written.saturating_add(1);
         }
-        let t = turn.get(bi).copied().unwrap_or([1.0, 0.0]);
-        if !turned_end(blob, d.end_frame, t, &mut a) {
+        let t = turn.get(bi).copied().unwrap_or([[1.0, 0.0]; SAMPLES]);
+        let mut ok = true;
+        for (i, pk) in picked.iter_mut().enumerate() {
+            let yaw = t.get(i).copied().unwrap_or([1.0, 0.0]);
+            ok &= turned_pose(blob, &plan, i, yaw, pk);
+        }
+        if !ok {
             continue;
         }
         for ((f, c), t) in far.iter_mut().zip(pool).zip(turn.iter()) {
-            if *f < 0.0 || !turned_end(blob, c.end_frame, *t, &mut b) {
+            if *f < 0.0 {
                 continue;
             }
-            let mut sq = 0.0f32;
-            for (x, y) in a.iter().zip(b.iter()).take(j) {
-                let (dx, dy, dz) = (x[0] - y[0], x[1] - y[1], x[2] - y[2]);
-                sq += dx * dx + dy * dy + dz * dz;
+            let Some(cp) = rebuild(entries, q, level_len, c) else {
+                continue;
+            };
+            let mut dist = 0.0f32;
+            for (i, (pk, yaw)) in picked.iter().zip(t.iter()).enumerate() {
+                if !turned_pose(blob, &cp, i, *yaw, &mut b) {
+                    continue;
+                }
+                let mut sq = 0.0f32;
+                for (x, y) in pk.iter().zip(b.iter()).take(j) {
+                    let (dx, dy, dz) = (x[0] - y[0], x[1] - y[1], x[2] - y[2]);
+                    sq += dx * dx + dy * dy + dz * dz;
+                }
+                dist += libm::sqrtf(sq / j.max(1) as f32);
             }
-            let dist = libm::sqrtf(sq / j.max(1) as f32);
-            if dist < *f {
-                *f = dist;
-            }
+            *f += dist;
         }
     }
     Ok(written)
 }
 
-/// The pose of `frame` relative to its root (joint 0), turned by `yaw` (`[cos, sin]`).
-fn turned_end(blob: &Blob, frame: u32, yaw: [f32; 2], out: &mut [[f32; 3]; MAX_JOINTS]) -> bool {
+/// Frame offset along a path of `total` frames of sample `i` (the last sample is the
+/// last frame).
+fn sample_offset(total: u32, i: usize) -> u32 {
+    let n = SAMPLES as u64;
+    let at = (total.saturating_sub(1) as u64)
+        .saturating_mul((i as u64).saturating_add(1))
+        .checked_div(n)
+        .unwrap_or(0);
+    u32::try_from(at).unwrap_or(u32::MAX)
+}
+
+/// The database frame at offset `at` along `plan`.
+fn frame_at(plan: &PathPlan, at: u32) -> Option<u32> {
+    let mut left = at;
+    for seg in plan.segments() {
+        if left < seg.len() {
+            return seg.first.checked_add(left);
+        }
+        left = left.saturating_sub(seg.len());
+    }
+    plan.segments().last().map(|s| s.last)
+}
+
+/// Sample `i` of `plan` relative to its root (joint 0), turned by `yaw` (`[cos, sin]`).
+fn turned_pose(
+    blob: &Blob,
+    plan: &PathPlan,
+    i: usize,
+    yaw: [f32; 2],
+    out: &mut [[f32; 3]; MAX_JOINTS],
+) -> bool {
+    let Some(frame) = frame_at(plan, sample_offset(plan.frames(), i)) else {
+        return false;
+    };
     if blob.pose(frame as usize, out).is_none() {
         return false;
     }

@@ -55,6 +55,12 @@ impl PathPlan {
     }
     /// Fraction of the shorter path's frames that the two paths share.
     pub fn overlap(&self, other: &PathPlan) -> f32 {
+        let n = self.frames().min(other.frames()).max(1);
+        self.shared_frames(other) as f32 / n as f32
+    }
+
+    /// Frames the two paths both play (a frame played twice by one counts twice).
+    fn shared_frames(&self, other: &PathPlan) -> u32 {
         let mut shared = 0u32;
         for a in self.segments() {
             for b in other.segments() {
@@ -65,8 +71,32 @@ impl PathPlan {
                 }
             }
         }
-        let n = self.frames().min(other.frames()).max(1);
-        shared as f32 / n as f32
+        shared
+    }
+
+    /// Like [`overlap`](Self::overlap), but leaving out the beginning the two paths have in
+    /// common (the same frames in the same order from their first frame): the fraction of
+    /// the shorter path's remaining frames that the other path also plays. Futures of one
+    /// query branch from a few starts, so a shared beginning is what a set of futures
+    /// looks like, not a repeat; frames shared after they part are. A path that is all
+    /// beginning (the same path, or the start of the other) counts 1.
+    pub fn overlap_after_branch(&self, other: &PathPlan) -> f32 {
+        let mut prefix = 0u32;
+        for (a, b) in self.segments().iter().zip(other.segments()) {
+            if a.first != b.first {
+                break;
+            }
+            prefix = prefix.saturating_add(a.last.min(b.last).saturating_sub(a.first));
+            prefix = prefix.saturating_add(1);
+            if a.last != b.last {
+                break;
+            }
+        }
+        let rest = self.frames().min(other.frames()).saturating_sub(prefix);
+        if rest == 0 {
+            return 1.0;
+        }
+        self.shared_frames(other).saturating_sub(prefix) as f32 / rest as f32
     }
 }
 
@@ -90,5 +120,38 @@ mod tests {
         assert_eq!(a.jumps(), 1);
         assert!((a.overlap(&b) - 0.5).abs() < 1e-6);
         assert!((a.overlap(&a) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn overlap_after_branch_leaves_out_the_common_beginning() {
+        // Both play 0..=39, then one goes on in its take and the other jumps away.
+        let mut a = PathPlan::default();
+        a.segments[0] = Segment { first: 0, last: 59 };
+        a.count = 1;
+        let mut b = PathPlan::default();
+        b.segments[0] = Segment { first: 0, last: 39 };
+        b.segments[1] = Segment {
+            first: 500,
+            last: 519,
+        };
+        b.count = 2;
+        assert!(a.overlap(&b) > 0.6);
+        assert_eq!(a.overlap_after_branch(&b), 0.0);
+        // Jumping back into the frames the other plays after they part is a repeat.
+        let mut c = b;
+        c.segments[1] = Segment {
+            first: 41,
+            last: 60,
+        };
+        assert!(a.overlap_after_branch(&c) > 0.9);
+        assert_eq!(a.overlap_after_branch(&a), 1.0);
+        // Different starts: as `overlap`.
+        let mut d = PathPlan::default();
+        d.segments[0] = Segment {
+            first: 30,
+            last: 89,
+        };
+        d.count = 1;
+        assert!((a.overlap_after_branch(&d) - a.overlap(&d)).abs() < 1e-6);
     }
 }

@@ -38,7 +38,8 @@ pub struct PredictionOptions {
     pub alpha: f32,
     /// Fewest frames between entering a take and jumping out of it.
     pub min_segment: u16,
-    /// Futures sharing more than this fraction of frames with a better one are dropped.
+    /// Futures sharing more than this fraction of frames with a better one are dropped;
+    /// frames two futures play before they part (a common beginning) do not count.
     pub max_overlap: f32,
     /// Finished paths kept for the diversity pass.
     pub finished: u32,
