@@ -183,3 +183,102 @@ fn prediction_gives_diverse_futures_that_grow_with_jumps() {
     assert!(apd_by_j[2] > 0.0);
     assert!(apd_by_j[2] >= apd_by_j[0], "{apd_by_j:?}");
 }
+
+/// K = 50 futures of 2 s from several windows of the held-out take: every window gets
+/// futures (a last pose that ends a take used to get none) and allowing jumps never gives
+/// fewer. On this small graph K is not filled, and the futures jumps add are closer to each
+/// other than the few jump-free ones, so APD over all of them falls with J; compared on
+/// equal counts (the first as many futures as J = 0 returns, picked greedily for APD) the
+/// J = 2 futures must spread at least as far.
+#[test]
+fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
+    use mograph_runtime::search::{PredictionJob, PredictionOptions};
+    let bytes = graph_without_held_out();
+    let blob = Blob::open(&bytes).unwrap();
+    let (take, j) = held_out_take();
+    let frames = take.len() / j;
+    let horizon = 60u32;
+    let ends: Vec<usize> = (1..=4).map(|i| 10 + i * (frames - 10) / 4).collect();
+    let mut apd_mean = Vec::new();
+    let mut counts = Vec::new();
+    for max_jumps in [0u8, 2] {
+        let options = PredictionOptions {
+            max_jumps,
+            search: SearchMode::Exact,
+            ..Default::default()
+        };
+        let (mut apd_sum, mut n_all) = (0.0f64, Vec::new());
+        for (w, &end) in ends.iter().enumerate() {
+            let history = &take[(end - 10) * j..end * j];
+            let mut buf = vec![0u8; PredictionJob::arena_bytes(&options)];
+            let mut plans = vec![PathPlan::default(); 50];
+            let n = PredictionJob {
+                blob: &blob,
+                history,
+                horizon,
+                options,
+                out: &mut plans,
+            }
+            .run(&mut Arena::new(&mut buf))
+            .unwrap();
+            assert!(n >= 1, "window ending at {end}, J = {max_jumps}: no future");
+            let flat: Vec<Vec<f32>> = plans[..n]
+                .iter()
+                .map(|plan| {
+                    let mut out = vec![[0.0f32; 3]; (horizon as usize + 1) * j];
+                    let mut rb = vec![
+                        0u8;
+                        RestoreJob::arena_bytes(
+                            &blob,
+                            plan.frames() as usize,
+                            horizon as usize + 1
+                        )
+                    ];
+                    RestoreJob {
+                        blob: &blob,
+                        plan,
+                        start: &history[9 * j..],
+                        end: None,
+                        options: RestoreOptions::default(),
+                        out: &mut out,
+                    }
+                    .run(&mut Arena::new(&mut rb))
+                    .unwrap();
+                    out.chunks(j)
+                        .skip(1)
+                        .flat_map(|p| {
+                            p[1..]
+                                .iter()
+                                .flat_map(move |q| [q[0] - p[0][0], q[1] - p[0][1], q[2] - p[0][2]])
+                        })
+                        .collect()
+                })
+                .collect();
+            // As many futures as J = 0 gave for this window.
+            let m = counts.first().map_or(n, |c: &Vec<usize>| c[w].min(n));
+            let (mut sum, mut pairs) = (0.0f64, 0usize);
+            for a in 0..m {
+                for b in a + 1..m {
+                    sum += flat[a]
+                        .iter()
+                        .zip(&flat[b])
+                        .map(|(x, y)| ((x - y) as f64).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    pairs += 1;
+                }
+            }
+            apd_sum += if pairs > 0 { sum / pairs as f64 } else { 0.0 };
+            n_all.push(n);
+        }
+        let apd = apd_sum / ends.len() as f64;
+        println!("J = {max_jumps}: futures {n_all:?} of 50, mean APD of the first as many as J = 0 gives {apd:.3}");
+        apd_mean.push(apd);
+        counts.push(n_all);
+    }
+    for (a, b) in counts[0].iter().zip(&counts[1]) {
+        assert!(b >= a, "{counts:?}");
+    }
+    assert!(apd_mean[0] > 0.0);
+    assert!(apd_mean[1] >= apd_mean[0], "{apd_mean:?}");
+}
