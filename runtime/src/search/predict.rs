@@ -43,8 +43,9 @@ pub struct PredictionOptions {
     pub max_overlap: f32,
     /// Finished paths kept for the diversity pass.
     pub finished: u32,
-    /// Futures are picked from the `spread_pool * K` cheapest by farthest-point selection
-    /// on their end poses (0: simply the K cheapest that do not overlap).
+    /// Futures are picked from the `spread_pool * K` cheapest, greedily, each the farthest
+    /// on average from those already picked (poses sampled along each future, root-relative
+    /// and turned as the restore turns them; 0: simply the K cheapest that do not overlap).
     pub spread_pool: u16,
 }
 
