@@ -1,5 +1,6 @@
 //! Completion on real data: poses from a take that is not in the graph.
 
+use mograph::eval::metrics;
 use mograph_runtime::pose::pose_distance;
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::search::{CompletionJob, CompletionOptions, PathPlan, SearchMode};
@@ -244,31 +245,13 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
                     }
                     .run(&mut Arena::new(&mut rb))
                     .unwrap();
-                    out.chunks(j)
-                        .skip(1)
-                        .flat_map(|p| {
-                            p[1..]
-                                .iter()
-                                .flat_map(move |q| [q[0] - p[0][0], q[1] - p[0][1], q[2] - p[0][2]])
-                        })
-                        .collect()
+                    metrics::root_relative(&out[j..], j)
                 })
                 .collect();
             // As many futures as J = 0 gave for this window.
             let m = counts.first().map_or(n, |c: &Vec<usize>| c[w].min(n));
-            let (mut sum, mut pairs) = (0.0f64, 0usize);
-            for a in 0..m {
-                for b in a + 1..m {
-                    sum += flat[a]
-                        .iter()
-                        .zip(&flat[b])
-                        .map(|(x, y)| ((x - y) as f64).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    pairs += 1;
-                }
-            }
-            apd_sum += if pairs > 0 { sum / pairs as f64 } else { 0.0 };
+            let refs: Vec<&[f32]> = flat.iter().take(m).map(|f| f.as_slice()).collect();
+            apd_sum += metrics::apd(&refs);
             n_all.push(n);
         }
         let apd = apd_sum / ends.len() as f64;

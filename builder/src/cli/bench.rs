@@ -4,6 +4,7 @@
 //! query poses come only from those. The graph is then built from 25%, 50% and 100% of
 //! the remaining takes, so growth with the database size shows in the same run.
 
+use crate::eval::metrics;
 use crate::pipeline::{self, BuildOptions, LoadedDatabase};
 use clap::Args;
 use mograph_runtime::search::{
@@ -365,34 +366,14 @@ fn predictions(
                 horizon as usize + 1,
                 Default::default(),
             )?;
+            // The futures after the present frame, root-relative (the DLow protocol's APD).
             let flat: Vec<Vec<f32>> = futures
                 .iter()
-                .map(|m| {
-                    m.frames
-                        .chunks(j)
-                        .skip(1)
-                        .flat_map(|p| {
-                            p[1..]
-                                .iter()
-                                .flat_map(move |q| [q[0] - p[0][0], q[1] - p[0][1], q[2] - p[0][2]])
-                        })
-                        .collect()
-                })
+                .map(|m| metrics::root_relative(m.frames.get(j..).unwrap_or(&[]), j))
                 .collect();
-            let (mut sum, mut pairs) = (0.0f64, 0usize);
-            for a in 0..flat.len() {
-                for b in a + 1..flat.len() {
-                    sum += flat[a]
-                        .iter()
-                        .zip(&flat[b])
-                        .map(|(x, y)| ((x - y) as f64).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    pairs += 1;
-                }
-            }
+            let refs: Vec<&[f32]> = flat.iter().map(|f| f.as_slice()).collect();
             n_sum += n;
-            apd_sum += if pairs > 0 { sum / pairs as f64 } else { 0.0 };
+            apd_sum += metrics::apd(&refs);
         }
         println!(
             "| {jumps} | {:.1} | {:.3} | {:.2} |",
