@@ -223,30 +223,18 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
             .run(&mut Arena::new(&mut buf))
             .unwrap();
             assert!(n >= 1, "window ending at {end}, J = {max_jumps}: no future");
-            let flat: Vec<Vec<f32>> = plans[..n]
+            let futures = mograph::query::restore_all(
+                &blob,
+                &plans[..n],
+                &history[9 * j..],
+                None,
+                horizon as usize + 1,
+                RestoreOptions::default(),
+            )
+            .unwrap();
+            let flat: Vec<Vec<f32>> = futures
                 .iter()
-                .map(|plan| {
-                    let mut out = vec![[0.0f32; 3]; (horizon as usize + 1) * j];
-                    let mut rb = vec![
-                        0u8;
-                        RestoreJob::arena_bytes(
-                            &blob,
-                            plan.frames() as usize,
-                            horizon as usize + 1
-                        )
-                    ];
-                    RestoreJob {
-                        blob: &blob,
-                        plan,
-                        start: &history[9 * j..],
-                        end: None,
-                        options: RestoreOptions::default(),
-                        out: &mut out,
-                    }
-                    .run(&mut Arena::new(&mut rb))
-                    .unwrap();
-                    metrics::root_relative(&out[j..], j)
-                })
+                .map(|m| metrics::root_relative(&m.frames[j..], j))
                 .collect();
             // As many futures as J = 0 gave for this window.
             let m = counts.first().map_or(n, |c: &Vec<usize>| c[w].min(n));
