@@ -15,7 +15,9 @@
 //! 4. Retime the natural length to the requested one (linear interpolation in time).
 //! 5. Gaussian smoothing (sigma 2, radius 5: the paper's window of 10).
 //! 6. Meet the requested start and end poses exactly: their offsets fade out over the
-//!    first and last `blend` frames.
+//!    first and last `blend` frames. Without an end pose (prediction) the start offset's
+//!    part relative to the root is instead kept for the whole motion, turned with its
+//!    heading: the observed pose's own way of standing carries on.
 
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, MAX_JOINTS};
@@ -332,6 +334,9 @@ impl RestoreJob<'_, '_, '_> {
         // 6: exact start and end (the end up to a floor transform), then bone lengths.
         let fade_len = blend.min(frames / 2).max(1);
         let out = &mut *self.out;
+        if self.end.is_none() {
+            carry_start_offset(self.start, out, j, frames);
+        }
         let start_delta = delta(self.start, out.get(..j).unwrap_or(&[]));
         let last = frames.saturating_sub(1);
         let end_delta = match self.end {
@@ -382,6 +387,40 @@ impl RestoreJob<'_, '_, '_> {
 #[inline]
 fn at(i: usize, j: usize, q: usize) -> usize {
     i.saturating_mul(j).saturating_add(q)
+}
+
+/// Prediction (no end pose): adds `start`'s root-relative difference from frame 0 to every
+/// frame, turned by each frame's heading change from frame 0 (the floor alignment of the
+/// two poses). An observed pose the database lacks (an arm held higher, a wider stance)
+/// so carries on through the future instead of snapping to the database's pose within
+/// `blend` frames. The root joint (0) gets nothing here: its offset is the plain fade's.
+fn carry_start_offset(start: &[[f32; 3]], out: &mut [[f32; 3]], j: usize, frames: usize) {
+    let mut first = [[0.0f32; 3]; MAX_JOINTS];
+    for (f, p) in first.iter_mut().zip(out.iter().take(j)) {
+        *f = *p;
+    }
+    let first = first.get(..j).unwrap_or(&[]);
+    let (Some(s0), Some(f0)) = (start.first(), first.first()) else {
+        return;
+    };
+    let mut local = [[0.0f32; 3]; MAX_JOINTS];
+    for ((l, s), f) in local.iter_mut().zip(start).zip(first).skip(1) {
+        *l = [
+            (s[0] - s0[0]) - (f[0] - f0[0]),
+            (s[1] - s0[1]) - (f[1] - f0[1]),
+            (s[2] - s0[2]) - (f[2] - f0[2]),
+        ];
+    }
+    for i in 0..frames {
+        let frame = out
+            .get_mut(at(i, j, 0)..at(i.saturating_add(1), j, 0))
+            .unwrap_or(&mut []);
+        let yaw = align(first, frame).yaw;
+        for (p, l) in frame.iter_mut().zip(&local).skip(1) {
+            let d = yaw.apply(*l);
+            *p = [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+        }
+    }
 }
 
 /// `target - from`, joint by joint.

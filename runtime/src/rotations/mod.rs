@@ -170,6 +170,28 @@ impl RotationRestoreJob<'_, '_, '_> {
         let slots = rot.translation_slots();
         let frames = self.out_translations.len().checked_div(slots).unwrap_or(0);
         let natural = self.plan.frames() as usize;
+        // Prediction (no end pose) keeps the start's rotation differences below the root
+        // for the whole motion, as the position restore keeps its root-relative offset;
+        // the root and the joints above it (whose rotations turn the whole body) fade.
+        let mut carry = [false; MAX_JOINTS];
+        if self.end.is_none() {
+            for c in carry.iter_mut().take(s) {
+                *c = true;
+            }
+            let sk = rot.skeleton();
+            let (a, b) = sk.canonical_source(0).unwrap_or((0, 0));
+            for top in [a, b] {
+                let mut q = Some(top);
+                // At most `s` steps up: a validated hierarchy has no cycles, but stay bounded.
+                for _ in 0..s {
+                    let Some(at) = q else { break };
+                    if let Some(c) = carry.get_mut(at) {
+                        *c = false;
+                    }
+                    q = sk.parent(at);
+                }
+            }
+        }
         let clip = arena.take::<Quat>(natural.saturating_mul(s))?;
         let clip_tr = arena.take::<[f32; 3]>(natural.saturating_mul(slots))?;
         let blend = (self.options.blend as usize).max(1);
@@ -356,7 +378,8 @@ impl RotationRestoreJob<'_, '_, '_> {
                     .out_rotations
                     .get_mut(at(i, s, 0)..at(i.saturating_add(1), s, 0))
                     .unwrap_or(&mut []);
-                for ((r, a), b) in frame.iter_mut().zip(&ds).zip(&de) {
+                for (((r, a), b), c) in frame.iter_mut().zip(&ds).zip(&de).zip(&carry) {
+                    let ws = if *c { 1.0 } else { ws };
                     let moved = quat::mul(quat::scale(*a, ws), quat::mul(quat::scale(*b, we), *r));
                     *r = quat::normalize(moved);
                 }
