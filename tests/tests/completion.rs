@@ -253,3 +253,101 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
     assert!(apd_mean[0] > 0.0);
     assert!(apd_mean[1] >= apd_mean[0], "{apd_mean:?}");
 }
+
+/// The per-query frame bound must cover every node the jump bound says can reach the
+/// targets: a node left at `NO_FRAMES` is pruned by the beam as "too late", so a bound
+/// that stopped at the targets' own takes (as it once did) silently finds no path that
+/// needs two or more jumps.
+#[test]
+fn frame_bound_covers_every_node_the_jump_bound_reaches() {
+    use mograph_runtime::search::bound::{
+        frames_to_targets, jumps_to_targets, Target, NO_FRAMES, UNREACHABLE,
+    };
+    let bytes = graph_without_held_out();
+    let blob = Blob::open(&bytes).unwrap();
+    let mut checked_far = 0;
+    for s in (0..blob.sequence_count()).step_by(3) {
+        let seq = blob.sequence(s).unwrap();
+        let t = Target {
+            frame: seq.first_frame + seq.frames / 2,
+            seq: seq.index,
+            cost: 0.0,
+        };
+        let jumps = 6u8;
+        let mut dist = vec![0u8; blob.nodes()];
+        jumps_to_targets(&blob, &[t], jumps, 10, &mut dist);
+        let mut frames = vec![0u32; blob.nodes()];
+        let mut dirty = vec![0u8; blob.sequence_count()];
+        frames_to_targets(
+            &blob,
+            &[t],
+            jumps,
+            10,
+            u32::MAX / 4,
+            &mut frames,
+            &mut dirty,
+        );
+        for n in 0..blob.nodes() {
+            if dist[n] != UNREACHABLE {
+                assert_ne!(
+                    frames[n], NO_FRAMES,
+                    "node {n}: {} jumps, no frame bound",
+                    dist[n]
+                );
+                checked_far += usize::from(dist[n] >= 2);
+            }
+        }
+    }
+    assert!(
+        checked_far >= 10,
+        "only {checked_far} nodes two or more jumps away"
+    );
+}
+
+/// Between poses of two different takes, a completion that needs several jumps is found.
+#[test]
+fn completion_across_takes_uses_several_jumps() {
+    let bytes = graph_without_held_out();
+    let blob = Blob::open(&bytes).unwrap();
+    let j = blob.joints();
+    let (mut found_multi, mut tried) = (0, 0);
+    let takes = blob.sequence_count();
+    let pairs = (0..takes).flat_map(|a| (0..takes).filter(move |&b| b != a).map(move |b| (a, b)));
+    for (a, b) in pairs.take(8) {
+        let (Some(sa), Some(sb)) = (blob.sequence(a), blob.sequence(b)) else {
+            continue;
+        };
+        let mut start = vec![[0.0f32; 3]; j];
+        let mut end = vec![[0.0f32; 3]; j];
+        blob.pose((sa.first_frame + sa.frames / 3) as usize, &mut start)
+            .unwrap();
+        blob.pose((sb.first_frame + sb.frames / 2) as usize, &mut end)
+            .unwrap();
+        let options = CompletionOptions {
+            max_jumps: 8,
+            search: SearchMode::Exact,
+            ..Default::default()
+        };
+        let mut arena_buf = vec![0u8; CompletionJob::arena_bytes(&blob, &options)];
+        let mut plans = [PathPlan::default(); 3];
+        let frames = (10.0 * blob.fps()) as u32;
+        let n = CompletionJob {
+            blob: &blob,
+            start: &start,
+            end: &end,
+            frames,
+            options,
+            out: &mut plans,
+        }
+        .run(&mut Arena::new(&mut arena_buf))
+        .unwrap();
+        tried += 1;
+        if plans[..n].iter().any(|p| p.segments().len() >= 3) {
+            found_multi += 1;
+        }
+    }
+    assert!(
+        tried >= 4 && found_multi >= 3,
+        "{found_multi} of {tried} pairs found with 2+ jumps"
+    );
+}

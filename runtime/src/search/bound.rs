@@ -148,7 +148,11 @@ pub fn frames_to_targets(
         }
         mark_neighbours(blob, &seq, dirty);
     }
-    // dirty: 1 = sweep in this round, 2 = sweep in the next round.
+    // dirty: 1 = sweep in this round, 2 = sweep in the next round. The targets' neighbours
+    // were flagged for the next round: that is the first one.
+    for d in dirty.iter_mut() {
+        *d = u8::from(*d == 2);
+    }
     for _ in 0..rounds {
         let mut any = false;
         for s in 0..blob.sequence_count() {
