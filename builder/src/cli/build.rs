@@ -31,6 +31,10 @@ pub struct BuildArgs {
     /// Nearest neighbours each transition node links to.
     #[arg(long, default_value_t = 5)]
     pub knn: usize,
+    /// With the knee rule, raise k until the largest component a search can walk holds this
+    /// fraction of what linking every node would connect (0 keeps the plain knee).
+    #[arg(long, default_value_t = 0.9)]
+    pub min_scc: f32,
     /// Build past malformed files (each is still reported).
     #[arg(long)]
     pub skip_bad: bool,
@@ -90,6 +94,7 @@ impl BuildArgs {
                 stride: self.stride,
                 transitions: self.transitions,
                 knn: self.knn,
+                min_scc: self.min_scc,
                 ..GraphOptions::default()
             },
             skip_bad: self.skip_bad,
@@ -111,6 +116,10 @@ impl BuildArgs {
 pub fn run(args: BuildArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.stride > 0, "--stride must be at least 1");
     anyhow::ensure!(args.knn > 0, "--knn must be at least 1");
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&args.min_scc),
+        "--min-scc must be in [0, 1]"
+    );
     anyhow::ensure!(
         (1..=64).contains(&args.code_bits),
         "--code-bits must be 1..=64"
@@ -193,7 +202,7 @@ pub fn print_report(r: &pipeline::BuildReport) {
         .filter(|k| **k == crate::graph::EdgeKind::Transition)
         .count();
     println!(
-        "graph: {} nodes, {} edges ({} transitions from {} transition nodes, k {}), largest SCC {} nodes ({:.1}%)",
+        "graph: {} nodes, {} edges ({} transitions from {} transition nodes, k {}), largest SCC a search can walk {} nodes ({:.1}%)",
         g.node_frame.len(),
         g.edge_targets.len(),
         transition_edges,
@@ -202,7 +211,7 @@ pub fn print_report(r: &pipeline::BuildReport) {
             _ if r.transitions_asked => format!("{} as asked", g.chosen_k),
             Some(k) if g.chosen_k == k => format!("{k} from the knee rule"),
             Some(k) if g.chosen_k > k => format!(
-                "{} = knee {k} raised to connect {:.0}% of nodes",
+                "{} = knee {k} raised until the walkable SCC holds {:.0}% of its most",
                 g.chosen_k,
                 100.0 * r.graph_min_scc
             ),

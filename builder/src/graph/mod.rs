@@ -59,7 +59,9 @@ pub struct GraphOptions {
     /// When k comes from the knee rule, raise it (along the same greedy order) until the
     /// largest strongly connected component holds at least this fraction of the nodes: a
     /// search can only reach what is connected, and on data made of many short takes the
-    /// knee alone leaves most takes without a way in or out. 0 keeps the plain knee.
+    /// knee alone leaves most takes without a way in or out. The component is the one a
+    /// search can walk ([`scc::largest_playable_scc`]: no two jumps back to back), not the
+    /// plain node graph's. 0 keeps the plain knee.
     pub min_scc: f32,
     /// Also make the last node of every take a transition node: otherwise a take whose end
     /// was not selected is a dead end, and a query matching its last frames (often the
@@ -119,7 +121,8 @@ pub struct Graph {
     pub pose_norm: f32,
     /// D_mot, the motion-distance normaliser.
     pub motion_norm: f32,
-    /// Nodes in the largest strongly connected component.
+    /// Nodes in the largest strongly connected component a search can walk (a jump into a
+    /// node plays on to a later node before jumping again).
     pub largest_scc_nodes: usize,
 }
 
@@ -297,12 +300,19 @@ pub fn build_graph(db: &Database, opts: &GraphOptions) -> Result<Graph, GraphErr
     };
     let with_k = |k: usize| {
         let edges = knn::build_edges(&nodes, &cands, &with_ends(k), opts.knn);
-        let scc = scc::largest_scc(&edges.offsets, &edges.targets);
+        let scc = scc::largest_playable_scc(&edges.offsets, &edges.targets, &edges.kinds);
         (edges, scc)
     };
     let mut chosen_k = opts.transitions.or(knee_k).unwrap_or(0).min(order.len());
     let (mut edges, mut largest_scc_nodes) = with_k(chosen_k);
-    let wanted = (opts.min_scc.clamp(0.0, 1.0) as f64 * nodes.len() as f64).ceil() as usize;
+    let mut wanted = (opts.min_scc.clamp(0.0, 1.0) as f64 * nodes.len() as f64).ceil() as usize;
+    if opts.transitions.is_none() && largest_scc_nodes < wanted {
+        // Take ends and one-node takes can never be walked through, so even every node a
+        // transition node may connect less than `min_scc` of them: then aim for `min_scc`
+        // of what that most connected graph reaches.
+        let ceiling = with_k(order.len()).1;
+        wanted = wanted.min((opts.min_scc.clamp(0.0, 1.0) as f64 * ceiling as f64).ceil() as usize);
+    }
     if opts.transitions.is_none() && largest_scc_nodes < wanted {
         // Smallest k on the greedy order that connects enough nodes (binary search: the
         // component only grows as edges are added, up to the tie-breaking of 5-NN lists).
@@ -365,7 +375,12 @@ mod tests {
     #[test]
     fn builds_a_consistent_graph() {
         let (p, s) = small();
-        let g = build_graph(&db(&p, &s), &GraphOptions::default()).unwrap();
+        // min_scc 0: the plain knee, so that chosen_k == knee_k below.
+        let opts = GraphOptions {
+            min_scc: 0.0,
+            ..GraphOptions::default()
+        };
+        let g = build_graph(&db(&p, &s), &opts).unwrap();
         assert_eq!(g.edge_offsets.len(), g.nodes() + 1);
         assert_eq!(
             *g.edge_offsets.last().unwrap() as usize,

@@ -144,9 +144,9 @@ pub fn frames_to_targets(
             };
             if t.frame >= e && t.frame.saturating_sub(e) < cap {
                 *slot = (*slot).min(t.frame.saturating_sub(e).saturating_add(1));
+                mark_neighbours(blob, n, dirty);
             }
         }
-        mark_neighbours(blob, &seq, dirty);
     }
     // dirty: 1 = sweep in this round, 2 = sweep in the next round. The targets' neighbours
     // were flagged for the next round: that is the first one.
@@ -165,8 +165,7 @@ pub fn frames_to_targets(
             let Some(seq) = blob.sequence(s) else {
                 continue;
             };
-            if sweep_take(blob, &seq, min_segment, cap, frames) {
-                mark_neighbours(blob, &seq, dirty);
+            if sweep_take(blob, &seq, min_segment, cap, frames, dirty) {
                 any = true;
             }
         }
@@ -179,20 +178,19 @@ pub fn frames_to_targets(
     }
 }
 
-/// Flags for the next sweep every take with a transition into `seq` (transitions are
-/// symmetric, so these are the takes `seq`'s nodes link to).
-fn mark_neighbours(blob: &Blob, seq: &crate::blob::SequenceRef, dirty: &mut [u8]) {
-    for n in seq.first_node..seq.first_node.saturating_add(seq.nodes) {
-        for e in blob.edges(n) {
-            if e.kind != edge_kind::TRANSITION {
-                continue;
-            }
-            if let Some(t) = blob.sequence_of_node(e.target) {
-                if let Some(d) = dirty.get_mut(t.index as usize) {
-                    // Not yet swept this round (1) stays 1; otherwise sweep next round.
-                    if *d == 0 {
-                        *d = 2;
-                    }
+/// Flags for the next sweep every take with a transition into node `n`, whose bound just
+/// came down (transitions are symmetric, so these are the takes `n` links to). Only the
+/// changed nodes' neighbours can improve, so nothing else is swept again.
+fn mark_neighbours(blob: &Blob, n: u32, dirty: &mut [u8]) {
+    for e in blob.edges(n) {
+        if e.kind != edge_kind::TRANSITION {
+            continue;
+        }
+        if let Some(t) = blob.sequence_of_node(e.target) {
+            if let Some(d) = dirty.get_mut(t.index as usize) {
+                // Not yet swept this round (1) stays 1; otherwise sweep next round.
+                if *d == 0 {
+                    *d = 2;
                 }
             }
         }
@@ -207,6 +205,7 @@ fn sweep_take(
     min_segment: u32,
     cap: u32,
     frames: &mut [u32],
+    dirty: &mut [u8],
 ) -> bool {
     let mut changed = false;
     let first = seq.first_node;
@@ -254,6 +253,7 @@ fn sweep_take(
                 if cand < *slot as u64 {
                     *slot = cand as u32;
                     changed = true;
+                    mark_neighbours(blob, m as u32, dirty);
                 }
             }
         }
