@@ -41,7 +41,8 @@ impl SectionKind {
     pub const CLUSTER_OFFSETS: Self = Self(14);
     /// Frames grouped by cluster (`u32`).
     pub const CLUSTER_MEMBERS: Self = Self(15);
-    /// ITQ code of each member, in member order (`u64`, low `code_bits` used).
+    /// ITQ code of each member, in member order: `ceil(code_bits / 64)` `u64` words per
+    /// member, low word first, low `code_bits` bits used (the rest 0).
     pub const CLUSTER_CODES: Self = Self(16);
     /// Per cluster: mean of the centre-aligned pose vectors (`f32`, `3 * joints`).
     pub const ITQ_MEAN: Self = Self(17);
@@ -143,7 +144,7 @@ pub struct Header {
     pub pose_scale: f32,
     /// Pose-search clusters (0 when the blob has no index).
     pub clusters: u16,
-    /// Bits per ITQ code (at most 64).
+    /// Bits per ITQ code (1..=128 with an index; see [`MAX_CODE_BITS`](super::MAX_CODE_BITS)).
     pub code_bits: u8,
     /// CRC-32 of every byte after the header's padding.
     pub payload_crc: u32,

@@ -79,6 +79,11 @@ impl<'a, T: LeScalar> LeSlice<'a, T> {
         self.bytes.get(a..b).map(LeSlice::new)
     }
 
+    /// The underlying little-endian bytes.
+    pub(crate) fn as_bytes(&self) -> &'a [u8] {
+        self.bytes
+    }
+
     /// Iterate over all elements.
     pub fn iter(&self) -> impl Iterator<Item = T> + 'a {
         self.bytes.chunks_exact(T::SIZE).map(T::read)

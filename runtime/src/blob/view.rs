@@ -1,12 +1,12 @@
 //! [`Blob`]: a validated, borrowed view of every section.
 
 use super::{
-    edge_kind,
+    code_mask, code_words, edge_kind,
     header::{Header, SectionKind as K},
-    le::LeSlice,
+    le::{LeScalar, LeSlice},
     rotations::RotationsView,
     validate::{read_header, required, section},
-    NO_PARENT,
+    Code, MAX_CODE_BITS, MAX_CODE_WORDS, NO_PARENT,
 };
 use crate::error::BlobError;
 use crate::pose::MAX_COORD;
@@ -130,12 +130,39 @@ pub struct IndexView<'a> {
     pub offsets: LeSlice<'a, u32>,
     /// Frames grouped by cluster.
     pub members: LeSlice<'a, u32>,
-    /// ITQ code of each member.
+    /// ITQ code of each member: [`words`](Self::words) little-endian `u64` words per
+    /// member, low word first (see [`Code`]).
     pub codes: LeSlice<'a, u64>,
+    /// Words per code, [`code_words`]`(code_bits)`: 1 or 2.
+    pub words: usize,
     /// Per-cluster mean, `clusters * dims`.
     pub mean: LeSlice<'a, f32>,
     /// Per-cluster projection, `clusters * bits * dims`.
     pub proj: LeSlice<'a, f32>,
+}
+
+impl<'a> IndexView<'a> {
+    /// The codes of members `start..end` (empty when out of range).
+    pub fn codes_in(&self, start: usize, end: usize) -> impl Iterator<Item = Code> + 'a {
+        let w = self.words.clamp(1, MAX_CODE_WORDS);
+        let bytes = self
+            .codes
+            .slice(start.saturating_mul(w), end.saturating_mul(w))
+            .map(|s| s.as_bytes())
+            .unwrap_or(&[]);
+        bytes.chunks_exact(w.saturating_mul(8)).map(|b| {
+            let mut c: Code = [0; MAX_CODE_WORDS];
+            for (slot, word) in c.iter_mut().zip(b.chunks_exact(8)) {
+                *slot = u64::read(word);
+            }
+            c
+        })
+    }
+
+    /// The code of member `k`.
+    pub fn code(&self, k: usize) -> Option<Code> {
+        self.codes_in(k, k.checked_add(1)?).next()
+    }
 }
 
 /// A validated blob, borrowing its bytes. Cheap to copy around by reference.
@@ -229,7 +256,7 @@ impl<'a> Blob<'a> {
                 what: "pose_norm / motion_norm",
             });
         }
-        if h.code_bits > 64 {
+        if h.code_bits > MAX_CODE_BITS {
             return Err(BlobError::Count { what: "code_bits" });
         }
         // Sizes implied by the counts; u64 arithmetic cannot overflow from u32 counts
@@ -499,6 +526,7 @@ impl<'a> Blob<'a> {
         let dims = (h.joints as u64).saturating_mul(3);
         let f = h.frames as u64;
         let bits = h.code_bits as u64;
+        let words = code_words(h.code_bits);
         let b = self.bytes;
         let view = IndexView {
             centres: LeSlice::new(required(b, h, K::CLUSTER_CENTRES, c.saturating_mul(4))?),
@@ -509,7 +537,13 @@ impl<'a> Blob<'a> {
                 c.saturating_add(1).saturating_mul(4),
             )?),
             members: LeSlice::new(required(b, h, K::CLUSTER_MEMBERS, f.saturating_mul(4))?),
-            codes: LeSlice::new(required(b, h, K::CLUSTER_CODES, f.saturating_mul(8))?),
+            codes: LeSlice::new(required(
+                b,
+                h,
+                K::CLUSTER_CODES,
+                f.saturating_mul(words as u64).saturating_mul(8),
+            )?),
+            words,
             mean: LeSlice::new(required(
                 b,
                 h,
@@ -551,6 +585,16 @@ impl<'a> Blob<'a> {
         for (i, m) in view.members.iter().enumerate() {
             if m >= h.frames {
                 return Err(invalid(K::CLUSTER_MEMBERS, i, "member past the last frame"));
+            }
+        }
+        let mask = code_mask(h.code_bits);
+        for (i, code) in view.codes_in(0, f as usize).enumerate() {
+            if code.iter().zip(&mask).any(|(c, m)| c & !m != 0) {
+                return Err(invalid(
+                    K::CLUSTER_CODES,
+                    i,
+                    "code sets bits past code_bits",
+                ));
             }
         }
         for (kind, s) in [(K::ITQ_MEAN, view.mean), (K::ITQ_PROJ, view.proj)] {

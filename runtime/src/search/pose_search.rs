@@ -7,7 +7,7 @@
 //! place on the floor and its heading do not matter.
 
 use crate::arena::{Arena, ArenaPlan};
-use crate::blob::{Blob, MAX_JOINTS};
+use crate::blob::{hamming, Blob, Code, MAX_CODE_BITS, MAX_CODE_WORDS, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::{align, aligned_sq_sum};
 
@@ -235,12 +235,13 @@ pub(crate) fn exact(blob: &Blob, query: &[[f32; 3]], out: &mut [PoseMatch]) -> u
     len
 }
 
-/// The ITQ code of `query` in cluster `c`.
-fn code_in_cluster(blob: &Blob, query: &[[f32; 3]], c: usize, centre: &[[f32; 3]]) -> Option<u64> {
+/// The ITQ code of `query` in cluster `c` (`code_bits` projections, at most
+/// [`MAX_CODE_BITS`]).
+fn code_in_cluster(blob: &Blob, query: &[[f32; 3]], c: usize, centre: &[[f32; 3]]) -> Option<Code> {
     let ix = blob.index()?;
     let j = blob.joints();
     let dims = j.saturating_mul(3);
-    let bits = blob.header().code_bits as usize;
+    let bits = (blob.header().code_bits as usize).min(MAX_CODE_BITS as usize);
     let t = align(query, centre);
     let mut v = [0.0f32; MAX_JOINTS * 3];
     for (p, slot) in query.iter().take(j).zip(v.chunks_exact_mut(3)) {
@@ -256,12 +257,14 @@ fn code_in_cluster(blob: &Blob, query: &[[f32; 3]], c: usize, centre: &[[f32; 3]
     for (d, m) in mean.iter().enumerate() {
         *v.get_mut(d)? -= m;
     }
-    let mut code = 0u64;
+    let mut code: Code = [0; MAX_CODE_WORDS];
     for b in 0..bits {
         let row = proj.slice(b.checked_mul(dims)?, b.checked_add(1)?.checked_mul(dims)?)?;
         let dot: f32 = row.iter().zip(v.iter()).map(|(w, x)| w * x).sum();
         if dot > 0.0 {
-            code |= 1u64 << b;
+            // b < 128: word b / 64, bit b % 64.
+            let word = code.get_mut(b.checked_div(64)?)?;
+            *word |= 1u64.checked_shl(b.checked_rem(64)? as u32)?;
         }
     }
     Some(code)
@@ -304,17 +307,18 @@ fn hashed(
     }
 
     // 2. Hamming ranking: keep the `rerank` members with the smallest code distance.
-    // A histogram of distances (0..=64) finds the cut-off in two linear passes.
+    // A histogram of distances (0..=MAX_CODE_BITS) finds the cut-off in two linear passes.
     let cands = arena.take::<Candidate>(rerank as usize)?;
-    let mut hist = [0u32; 65];
-    let mut codes = [0u64; MAX_PROBES];
+    let mut hist = [0u32; MAX_CODE_BITS as usize + 1];
+    let mut codes: [Code; MAX_PROBES] = [[0; MAX_CODE_WORDS]; MAX_PROBES];
     for (i, m) in near.iter().take(n_near).enumerate() {
         let c = m.frame as usize;
         let centre = ix.centres.get(c).unwrap_or(0) as usize;
         if blob.pose(centre, &mut pose).is_none() {
             continue;
         }
-        let q = code_in_cluster(blob, query, c, pose.get(..j).unwrap_or(&[])).unwrap_or(0);
+        let q = code_in_cluster(blob, query, c, pose.get(..j).unwrap_or(&[]))
+            .unwrap_or([0; MAX_CODE_WORDS]);
         if let Some(slot) = codes.get_mut(i) {
             *slot = q;
         }
@@ -322,19 +326,14 @@ fn hashed(
             ix.offsets.get(c).unwrap_or(0),
             ix.offsets.get(c.saturating_add(1)).unwrap_or(0),
         );
-        for code in ix
-            .codes
-            .slice(a as usize, b as usize)
-            .iter()
-            .flat_map(|s| s.iter())
-        {
-            let h = (code ^ q).count_ones() as usize;
+        for code in ix.codes_in(a as usize, b as usize) {
+            let h = hamming(&code, &q) as usize;
             if let Some(slot) = hist.get_mut(h) {
                 *slot = slot.saturating_add(1);
             }
         }
     }
-    let mut cut = 64usize;
+    let mut cut = MAX_CODE_BITS as usize;
     let mut acc = 0u32;
     for (h, n) in hist.iter().enumerate() {
         acc = acc.saturating_add(*n);
@@ -346,16 +345,14 @@ fn hashed(
     let mut n_cand = 0usize;
     for (i, m) in near.iter().take(n_near).enumerate() {
         let c = m.frame as usize;
-        let q = codes.get(i).copied().unwrap_or(0);
+        let q = codes.get(i).copied().unwrap_or([0; MAX_CODE_WORDS]);
         let (a, b) = (
             ix.offsets.get(c).unwrap_or(0) as usize,
             ix.offsets.get(c.saturating_add(1)).unwrap_or(0) as usize,
         );
-        for k in a..b {
-            let (Some(code), Some(frame)) = (ix.codes.get(k), ix.members.get(k)) else {
-                continue;
-            };
-            let h = (code ^ q).count_ones();
+        let members = ix.members.slice(a, b).map(|s| s.iter());
+        for (code, frame) in ix.codes_in(a, b).zip(members.into_iter().flatten()) {
+            let h = hamming(&code, &q);
             // Strictly closer than the cut-off always fits; ties fill what is left.
             if (h as usize) <= cut {
                 if let Some(slot) = cands.get_mut(n_cand) {
