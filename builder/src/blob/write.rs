@@ -144,9 +144,9 @@ pub struct IndexContents {
     pub offsets: Vec<u32>,
     /// Frames grouped by cluster.
     pub members: Vec<u32>,
-    /// ITQ code per member.
+    /// ITQ code per member: `code_words(code_bits)` `u64` words each, low word first.
     pub codes: Vec<u64>,
-    /// Bits per code.
+    /// Bits per code (1..=128).
     pub code_bits: u8,
     /// Per-cluster mean, clusters * dims.
     pub mean: Vec<f32>,
@@ -377,6 +377,18 @@ impl BlobContents<'_> {
         }
         let (clusters, code_bits) = match self.index {
             Some(ix) => {
+                let bits = ix.code_bits;
+                anyhow::ensure!(
+                    (1..=mograph_runtime::blob::MAX_CODE_BITS).contains(&bits),
+                    "index: code_bits must be 1..=128, got {bits}"
+                );
+                let words = mograph_runtime::blob::code_words(bits);
+                anyhow::ensure!(
+                    ix.codes.len() == ix.members.len() * words,
+                    "index: {} code words for {} members of {bits}-bit codes ({words} words each)",
+                    ix.codes.len(),
+                    ix.members.len()
+                );
                 w.section(K::CLUSTER_CENTRES, u32s(&ix.centres));
                 w.section(K::CLUSTER_OFFSETS, u32s(&ix.offsets));
                 w.section(K::CLUSTER_MEMBERS, u32s(&ix.members));

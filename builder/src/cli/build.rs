@@ -37,7 +37,7 @@ pub struct BuildArgs {
     /// Pose-search clusters (spectral clustering).
     #[arg(long, default_value_t = 80)]
     pub clusters: usize,
-    /// ITQ code length in bits (1..=64).
+    /// ITQ code length in bits (1..=128; more than 64 stores two `u64` words per frame).
     #[arg(long, default_value_t = 48)]
     pub code_bits: usize,
     /// Leave out the pose-search index (queries then use exact search).
@@ -112,8 +112,8 @@ pub fn run(args: BuildArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.stride > 0, "--stride must be at least 1");
     anyhow::ensure!(args.knn > 0, "--knn must be at least 1");
     anyhow::ensure!(
-        (1..=64).contains(&args.code_bits),
-        "--code-bits must be 1..=64"
+        (1..=128).contains(&args.code_bits),
+        "--code-bits must be 1..=128"
     );
     anyhow::ensure!(
         (1..=4096).contains(&args.clusters),

@@ -448,7 +448,10 @@ mod tests {
         assert!(get(&s, &["brute_force", "mAP"]) > 0.99);
         let m = get(&s, &["graph", "code_bits", "16", "mAP"]);
         assert!(m > 0.0 && m <= 1.0 + 1e-9, "{m}");
-        assert!(s.markdown.contains("not available"));
+        let m96 = get(&s, &["graph", "code_bits", "96", "mAP"]);
+        assert!(m96 > 0.0 && m96 <= 1.0 + 1e-9, "{m96}");
+        assert!(!s.markdown.contains("not available"));
+        assert!(s.markdown.contains("| 96 bits, 8 clusters"));
     }
 
     #[test]

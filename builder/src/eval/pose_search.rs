@@ -39,8 +39,8 @@ pub struct PoseSearchProtocol {
     pub mode: SearchMode,
 }
 
-/// Longest code the index and runtime store (`u64` codes).
-pub const MAX_CODE_BITS: usize = 64;
+/// Longest code the index and runtime store (two `u64` words per frame).
+pub const MAX_CODE_BITS: usize = mograph_runtime::blob::MAX_CODE_BITS as usize;
 
 fn encode(r: &BuildReport, index: Option<&IndexContents>) -> anyhow::Result<Vec<u8>> {
     let names: Vec<String> = canonical::JOINTS.iter().map(|s| s.to_string()).collect();
@@ -231,7 +231,7 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     );
     let (dims, rank) = hashed_feature_dims(&built.db.positions, j, 4000);
     md += &format!(
-        "Hashed feature: {j} joints x 3 = {dims} aligned coordinates, covariance rank {rank} (measured on 4000 database poses), so ITQ's PCA gives at most {rank} learned bits; bits beyond that are seeded random projections. Codes are u64: more than {MAX_CODE_BITS} bits (72, 96) would need a wider code in the runtime and the blob format.\n\n"
+        "Hashed feature: {j} joints x 3 = {dims} aligned coordinates, covariance rank {rank} (measured on 4000 database poses), so ITQ's PCA gives at most {rank} learned bits; bits beyond that are seeded random projections (each still splits its cluster roughly in half around the mean, but learns nothing from the data). Codes are stored as ceil(bits / 64) u64 words per frame (at most {MAX_CODE_BITS} bits).\n\n"
     );
     report.note("hashed_dims", dims);
     report.note("hashed_rank", rank);
@@ -268,12 +268,10 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         } else {
             "clusters"
         };
-        if bits > MAX_CODE_BITS {
-            md += &format!(
-                "| {label} | not available: codes are stored as u64 (at most {MAX_CODE_BITS} bits) | | | | | |\n"
-            );
-            continue;
-        }
+        anyhow::ensure!(
+            (1..=MAX_CODE_BITS).contains(&bits),
+            "pose search: code length {bits} is not 1..={MAX_CODE_BITS} bits"
+        );
         let sp = crate::progress::spinner(&format!("index: {label}"));
         let index = build_index(
             &built.db.positions,

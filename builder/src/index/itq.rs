@@ -5,6 +5,11 @@
 //! Bits beyond `k` (more bits than useful PCA directions) use seeded random Gaussian
 //! directions in the full vector space: they still split the cluster roughly in half around
 //! the mean, which keeps codes informative, and they are reproducible from the seed.
+//!
+//! In practice that is most bits past about 45: the hashed feature is 17 canonical joints x 3
+//! = 51 aligned coordinates, and its covariance has rank 45 to 47 on the bundled and benchmark
+//! data, so of a 72-, 96- or 128-bit code only the first `k` bits are learned; the rest are
+//! seeded random projections (learned from nothing, but cheap: one dot product each).
 
 use linfa_linalg::eigh::{EigSort, Eigh};
 use linfa_linalg::svd::SVD;

@@ -9,6 +9,7 @@ mod itq;
 mod spectral;
 
 use crate::blob::IndexContents;
+use mograph_runtime::blob::{code_words, Code, MAX_CODE_BITS, MAX_CODE_WORDS};
 use mograph_runtime::pose::{align, pose_distance};
 use rayon::prelude::*;
 use spectral::pose;
@@ -18,7 +19,7 @@ use spectral::pose;
 pub struct IndexOptions {
     /// Number of clusters C (fewer when there are fewer distinct samples).
     pub clusters: usize,
-    /// Bits per ITQ code, 1..=64.
+    /// Bits per ITQ code, 1..=128 (stored as `ceil(bits / 64)` `u64` words per frame).
     pub code_bits: usize,
     /// Frames used for spectral clustering (evenly spaced; all frames if fewer).
     pub sample: usize,
@@ -40,14 +41,15 @@ impl Default for IndexOptions {
     }
 }
 
-/// Code of vector `v`: bit `b` is 1 iff `sum_d proj[b * dims + d] * (v[d] - mean[d]) > 0`,
-/// with `dims = v.len()`. Bits beyond what `proj`/`mean` provide are 0. The dot product is
-/// summed in `f32` in order `d = 0..dims`; the runtime sums the same way, so stored codes
-/// are reproduced bit for bit.
-pub fn encode(proj_row_major: &[f32], mean: &[f32], bits: usize, v: &[f32]) -> u64 {
+/// Code of vector `v`: bit `b` (bit `b % 64` of word `b / 64`) is 1 iff
+/// `sum_d proj[b * dims + d] * (v[d] - mean[d]) > 0`, with `dims = v.len()`. Bits beyond
+/// what `proj`/`mean` provide, and past `bits` (at most [`MAX_CODE_BITS`]), are 0. The dot
+/// product is summed in `f32` in order `d = 0..dims`; the runtime sums the same way, so
+/// stored codes are reproduced bit for bit.
+pub fn encode(proj_row_major: &[f32], mean: &[f32], bits: usize, v: &[f32]) -> Code {
     let dims = v.len();
-    let mut code = 0u64;
-    for b in 0..bits.min(64) {
+    let mut code: Code = [0; MAX_CODE_WORDS];
+    for b in 0..bits.min(MAX_CODE_BITS as usize) {
         let Some(row) = proj_row_major.get(b * dims..(b + 1) * dims) else {
             break;
         };
@@ -57,7 +59,7 @@ pub fn encode(proj_row_major: &[f32], mean: &[f32], bits: usize, v: &[f32]) -> u
             .map(|(p, (x, m))| p * (x - m))
             .sum();
         if dot > 0.0 {
-            code |= 1 << b;
+            code[b / 64] |= 1 << (b % 64);
         }
     }
     code
@@ -85,8 +87,8 @@ pub fn build_index(
     anyhow::ensure!(frames > 0, "index: no frames");
     anyhow::ensure!(frames <= u32::MAX as usize, "index: too many frames");
     anyhow::ensure!(
-        (1..=64).contains(&opts.code_bits),
-        "index: code_bits must be 1..=64, got {}",
+        (1..=MAX_CODE_BITS as usize).contains(&opts.code_bits),
+        "index: code_bits must be 1..=128, got {}",
         opts.code_bits
     );
     anyhow::ensure!(opts.clusters > 0, "index: clusters must be at least 1");
@@ -112,6 +114,7 @@ pub fn build_index(
 
     // 3 + 4. Per cluster: vectors aligned onto the centre, ITQ hash, codes.
     let bits = opts.code_bits;
+    let words = code_words(bits as u8);
     let dims = 3 * joints;
     let hashed: Vec<(itq::ClusterHash, Vec<u64>)> = centres
         .par_iter()
@@ -132,7 +135,10 @@ pub fn build_index(
             let hash = itq::fit(v.view(), bits, seed)?;
             let codes = flat
                 .iter()
-                .map(|x| encode(&hash.proj, &hash.mean, bits, x))
+                .flat_map(|x| {
+                    let c = encode(&hash.proj, &hash.mean, bits, x);
+                    c.into_iter().take(words)
+                })
                 .collect();
             Ok((hash, codes))
         })
@@ -142,7 +148,7 @@ pub fn build_index(
     let mut offsets = Vec::with_capacity(groups.len() + 1);
     offsets.push(0u32);
     let mut members = Vec::with_capacity(frames);
-    let mut codes = Vec::with_capacity(frames);
+    let mut codes = Vec::with_capacity(frames * words);
     let mut mean = Vec::with_capacity(groups.len() * dims);
     let mut proj = Vec::with_capacity(groups.len() * bits * dims);
     for (g, (hash, c)) in groups.iter().zip(hashed) {

@@ -107,7 +107,8 @@ fn check_layout(ix: &IndexContents, frames: usize, joints: usize) {
     assert_eq!(ix.offsets[0], 0);
     assert_eq!(*ix.offsets.last().unwrap() as usize, frames);
     assert_eq!(ix.members.len(), frames);
-    assert_eq!(ix.codes.len(), frames);
+    let words = code_words(ix.code_bits);
+    assert_eq!(ix.codes.len(), frames * words);
     let mut seen = vec![false; frames];
     for k in 0..c {
         let m = &ix.members[ix.offsets[k] as usize..ix.offsets[k + 1] as usize];
@@ -124,8 +125,9 @@ fn check_layout(ix: &IndexContents, frames: usize, joints: usize) {
     assert_eq!(ix.mean.len(), c * dims);
     assert_eq!(ix.proj.len(), c * bits * dims);
     assert!(ix.mean.iter().chain(&ix.proj).all(|x| x.is_finite()));
-    if bits < 64 {
-        assert!(ix.codes.iter().all(|&x| x >> bits == 0));
+    let mask = mograph_runtime::blob::code_mask(ix.code_bits);
+    for c in ix.codes.chunks(words) {
+        assert!(c.iter().zip(&mask).all(|(x, m)| x & !m == 0));
     }
 }
 
@@ -240,6 +242,7 @@ fn codes_are_deterministic_and_follow_the_sign_convention() {
                 }
             }
             assert_eq!(code, a.codes[i]);
+            assert_eq!([code, 0], encode(proj, mean, bits, &v));
         }
     }
 }
@@ -292,10 +295,10 @@ fn hamming_ranking_finds_the_true_neighbour() {
                 da.total_cmp(&db)
             })
             .unwrap();
-        let h = (ix.codes[truth] ^ code).count_ones();
+        let h = (ix.codes[truth] ^ code[0]).count_ones();
         let better = candidates
             .iter()
-            .filter(|&&i| (ix.codes[i] ^ code).count_ones() < h)
+            .filter(|&&i| (ix.codes[i] ^ code[0]).count_ones() < h)
             .count();
         if better < candidates.len() / 10 {
             hits += 1;
@@ -349,15 +352,17 @@ fn odd_inputs() {
     assert!(build_index(&[[0.0; 3]; 5], 2, &opts(4, 8)).is_err());
     let (pos, _) = grouped(2, 3, 0.1, 9);
     assert!(build_index(&pos, J, &opts(4, 0)).is_err());
-    assert!(build_index(&pos, J, &opts(4, 65)).is_err());
+    assert!(build_index(&pos, J, &opts(4, 129)).is_err());
     let mut bad = pos.clone();
     bad[3][1] = f32::NAN;
     assert!(build_index(&bad, J, &opts(4, 8)).is_err());
 
-    // fewer frames than clusters; 64-bit codes
-    let ix = build_index(&pos, J, &opts(80, 64)).unwrap();
-    check_layout(&ix, 6, J);
-    assert!(ix.centres.len() <= 6);
+    // fewer frames than clusters; 64-bit codes (one word), 65 and 128 (two words)
+    for bits in [64, 65, 128] {
+        let ix = build_index(&pos, J, &opts(80, bits)).unwrap();
+        check_layout(&ix, 6, J);
+        assert!(ix.centres.len() <= 6);
+    }
 
     // a single frame
     let one = build_index(&pos[..J], J, &opts(80, 48)).unwrap();
