@@ -43,8 +43,7 @@ fn bit(c: &Code, b: usize) -> bool {
 }
 
 /// Mean recall@10 of hashed search against exact search over held-out query poses.
-fn recall_at_10(blob: &Blob, queries: &[&[[f32; 3]]]) -> f64 {
-    let mode = SearchMode::DEFAULT_HASHED;
+fn recall_at_10(blob: &Blob, queries: &[&[[f32; 3]]], mode: SearchMode) -> f64 {
     let mut arena = vec![0u8; PoseSearchJob::arena_bytes(mode)];
     let mut total = 0.0;
     for q in queries {
@@ -119,12 +118,24 @@ fn ninety_six_bit_index_ranks_like_brute_force() {
             &take[f * j..(f + 1) * j]
         })
         .collect();
-    let r96 = recall_at_10(&blob, &queries);
     let b48 = build(48);
-    let r48 = recall_at_10(&Blob::open(&b48).unwrap(), &queries);
+    let blob48 = Blob::open(&b48).unwrap();
+    let r96 = recall_at_10(&blob, &queries, SearchMode::DEFAULT_HASHED);
+    let r48 = recall_at_10(&blob48, &queries, SearchMode::DEFAULT_HASHED);
     println!("recall@10 (3 probes, 512 re-ranked): 96 bits {r96:.3}, 48 bits {r48:.3}");
     assert!(r96 > 0.8, "96-bit recall@10 {r96}");
     assert!(r96 + 0.1 > r48, "96 bits {r96} vs 48 bits {r48}");
+    // One probe and only 20 re-ranked: the Hamming ranking itself has to pick them.
+    let tight = SearchMode::Hashed {
+        probes: 1,
+        rerank: 20,
+    };
+    let t96 = recall_at_10(&blob, &queries, tight);
+    let t48 = recall_at_10(&blob48, &queries, tight);
+    println!("recall@10 (1 probe, 20 re-ranked): 96 bits {t96:.3}, 48 bits {t48:.3}");
+    // Measured 0.735 and 0.605: the second word's bits help the ranking.
+    assert!(t96 > 0.6, "96-bit recall@10 with 20 re-ranked {t96}");
+    assert!(t96 + 0.05 > t48, "96 bits {t96} vs 48 bits {t48}");
 }
 
 fn split(bytes: &[u8]) -> (Header, usize) {
