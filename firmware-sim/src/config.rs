@@ -62,7 +62,7 @@ pub const fn prediction_options() -> PredictionOptions {
         alpha: 0.7,
         min_segment: 10,
         max_overlap: 0.5,
-        finished: 1024,
+        finished: 256,
         spread_pool: 8,
     }
 }

@@ -15,6 +15,7 @@
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
 use super::heap::{finite_cost, push_bounded, sort_ascending, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
+use super::spread::{self, Scratch};
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{edge_kind, Blob, MAX_JOINTS};
 use crate::error::Error;
@@ -104,14 +105,16 @@ pub struct BeamParams {
     /// Fewest frames between entering a take and leaving it (or ending); a segment that
     /// is left through a transition plays at least one frame even when this is 0.
     pub min_segment: u32,
-    /// Finished paths kept for the diversity pass.
+    /// Finished paths kept: the cheapest overall, or with a diversity pass
+    /// (`spread_pool > 0`) the cheapest of each jump level, so that the paths of J - 1
+    /// jumps or fewer are the same for every J.
     pub finished: u32,
     /// Paths sharing more than this fraction of frames with a better one are dropped.
     pub max_overlap: f32,
-    /// 0: results are the cheapest paths (completion). `m > 0`: they are picked from the
-    /// `m * K` cheapest by farthest-point selection on their end poses, starting with the
-    /// cheapest (prediction: K futures that end in different poses, not K variations of
-    /// the best one).
+    /// 0: results are the cheapest paths that do not repeat a better one (completion).
+    /// `m > 0`: the diversity pass of [`super::spread`] (prediction, a horizon goal: K
+    /// futures that move differently, not K variations of the best one), with the `m * K`
+    /// cheapest of each jump level in its pool.
     pub spread_pool: u16,
 }
 
@@ -123,10 +126,18 @@ impl BeamParams {
                 .saturating_add(1)
                 .saturating_mul(self.beam as usize),
         );
-        plan.take::<Done>(self.finished as usize);
+        let levels = (self.max_jumps as usize).saturating_add(1);
+        let finished = self.finished as usize;
         if self.spread_pool > 0 {
-            plan.take::<f32>(self.finished as usize);
-            plan.take::<[[f32; 2]; SAMPLES]>(self.finished as usize);
+            let ids = levels.saturating_mul(finished);
+            plan.take::<Done>(ids);
+            plan.take::<f32>(ids);
+            plan.take::<[[f32; 2]; SAMPLES]>(ids);
+            plan.take::<u32>(ids);
+            plan.take::<u8>(ids);
+            plan.take::<u32>(ids);
+        } else {
+            plan.take::<Done>(finished);
         }
     }
 
@@ -172,9 +183,15 @@ pub fn search(
     // the saturating forms below only make that explicit.
     let levels = (p.max_jumps as usize).saturating_add(1);
     let entries = arena.take::<Entry>(levels.saturating_mul(q))?;
-    let done = arena.take::<Done>(p.finished as usize)?;
+    // With a diversity pass every level keeps its own `finished` cheapest finished paths,
+    // so what a level holds does not depend on J (the levels below J are grown the same
+    // way for every J); otherwise one heap keeps the cheapest overall.
+    let per_level = p.spread_pool > 0;
+    let heaps = if per_level { levels } else { 1 };
+    let cap = p.finished as usize;
+    let done = arena.take::<Done>(heaps.saturating_mul(cap))?;
     let mut level_len = [0usize; MAX_JUMPS + 1];
-    let mut n_done = 0usize;
+    let mut done_len = [0usize; MAX_JUMPS + 1];
 
     // Level 0: the start candidates (the Q cheapest).
     if let Some(l0) = entries.get_mut(..q) {
@@ -242,7 +259,7 @@ pub fn search(
                             end_frame: t.frame,
                             cost: finite_cost(e.cost + t.cost + duration_weight * miss),
                         };
-                        push_bounded(done, &mut n_done, d);
+                        push_done(done, &mut done_len, cap, if per_level { j } else { 0 }, d);
                     }
                 }
                 Goal::Horizon(h) => {
@@ -258,7 +275,7 @@ pub fn search(
                             end_frame: end,
                             cost: finite_cost(e.cost),
                         };
-                        push_bounded(done, &mut n_done, d);
+                        push_done(done, &mut done_len, cap, if per_level { j } else { 0 }, d);
                     }
                 }
             }
@@ -346,6 +363,51 @@ pub fn search(
         }
     }
 
+    if per_level {
+        // Prediction: each level's finished paths, cheapest first, then the diversity
+        // pass over the levels in order (see `super::spread`).
+        for (h, len) in done_len.iter().enumerate().take(heaps) {
+            let from = h.saturating_mul(cap);
+            if let Some(d) = done.get_mut(from..from.saturating_add(cap)) {
+                sort_ascending(d, *len);
+            }
+        }
+        let ids = heaps.saturating_mul(cap);
+        let far = arena.take::<f32>(ids)?;
+        let turn = arena.take::<[[f32; 2]; SAMPLES]>(ids)?;
+        let slot = arena.take::<u32>(ids)?;
+        let step = arena.take::<u8>(ids)?;
+        let seen = arena.take::<u32>(ids)?;
+        turn.fill([[0.0; 2]; SAMPLES]);
+        let mut futures = PlanFutures {
+            blob,
+            entries,
+            q,
+            level_len: &level_len,
+            done,
+            done_len: &done_len,
+            cap,
+            levels: heaps,
+            turn,
+            reference: [[0.0; 3]; MAX_JOINTS],
+            have_reference: false,
+        };
+        let quota = out.len().saturating_mul(p.spread_pool as usize);
+        return Ok(spread::select(
+            &mut futures,
+            quota,
+            p.max_overlap,
+            out,
+            Scratch {
+                far,
+                slot,
+                step,
+                seen,
+            },
+            || [[[0.0; 3]; MAX_JOINTS]; SAMPLES],
+        ));
+    }
+
     // Cheapest first, skipping paths that mostly repeat a better one. Futures (a horizon
     // goal) all branch from the present, so for them only frames shared after two paths
     // part count (see `PathPlan::overlap_after_branch`).
@@ -358,24 +420,10 @@ pub fn search(
         };
         shared > p.max_overlap
     };
+    let n_done = done_len.first().copied().unwrap_or(0);
     sort_ascending(done, n_done);
     let mut written = 0usize;
-    let mut first_rest = 0usize;
-    if p.spread_pool > 0 {
-        let pool = n_done.min(out.len().saturating_mul(p.spread_pool as usize));
-        written = spread_ends(
-            blob,
-            entries,
-            q,
-            &level_len,
-            done.get(..pool).unwrap_or(&[]),
-            out,
-            arena,
-            &repeats,
-        )?;
-        first_rest = pool;
-    }
-    for d in done.iter().take(n_done).skip(first_rest) {
+    for d in done.iter().take(n_done) {
         if written >= out.len() {
             break;
         }
@@ -394,44 +442,72 @@ pub fn search(
     Ok(written)
 }
 
+/// Adds `d` to heap `h` (of `cap` each) of `done`.
+fn push_done(done: &mut [Done], done_len: &mut [usize], cap: usize, h: usize, d: Done) {
+    let from = h.saturating_mul(cap);
+    if let (Some(heap), Some(len)) = (
+        done.get_mut(from..from.saturating_add(cap)),
+        done_len.get_mut(h),
+    ) {
+        push_bounded(heap, len, d);
+    }
+}
+
 /// Poses per future that the diversity pass compares, evenly spaced, the last one last.
 const SAMPLES: usize = 4;
 
-/// Diverse futures from `pool` (cheapest first): the cheapest, then each time the one
-/// farthest on average from those picked (greedy on the mean pairwise distance, the APD
-/// that prediction is judged by), skipping paths that mostly repeat a picked one. Work:
-/// `K * |pool| * SAMPLES` pose distances.
+/// The finished paths of a horizon search, for [`spread::select`]: path `level * cap + i`
+/// is `done[level * cap + i]`.
 ///
 /// Two futures are compared on [`SAMPLES`] poses along them, root-relative and turned as
-/// the restore turns them: every start aligned onto the first candidate's start, every
-/// jump's target onto the frame it leaves (rotations about the vertical commute, so only
-/// the summed yaw matters). Comparing only floor-aligned end poses, as before, made a
-/// future that turns round equal to one that walks on, and let a jump that changes the
-/// last pose a little displace a different start: APD fell as J grew.
-#[allow(clippy::too_many_arguments)]
-fn spread_ends(
-    blob: &Blob,
-    entries: &[Entry],
+/// the restore turns them: every start aligned onto the first prepared path's start (the
+/// cheapest jump-free one), every jump's target onto the frame it leaves (rotations about
+/// the vertical commute, so only the summed yaw matters); the distance is the sum over the
+/// samples of the per-joint RMS distance. Comparing only floor-aligned end poses made a
+/// future that turns round equal to one that walks on.
+struct PlanFutures<'a, 'b> {
+    blob: &'a Blob<'b>,
+    entries: &'a [Entry],
     q: usize,
-    level_len: &[usize],
-    pool: &[Done],
-    out: &mut [PathPlan],
-    arena: &mut Arena,
-    repeats: &dyn Fn(&PathPlan, &PathPlan) -> bool,
-) -> Result<usize, Error> {
-    let far = arena.take::<f32>(pool.len())?;
-    let turn = arena.take::<[[f32; 2]; SAMPLES]>(pool.len())?;
-    far.fill(0.0);
-    let j = blob.joints();
-    let mut a = [[0.0f32; 3]; MAX_JOINTS];
-    let mut b = [[0.0f32; 3]; MAX_JOINTS];
-    let mut reference = [[0.0f32; 3]; MAX_JOINTS];
-    let mut have_reference = false;
-    for (t, d) in turn.iter_mut().zip(pool) {
-        *t = [[1.0, 0.0]; SAMPLES];
-        let Some(plan) = rebuild(entries, q, level_len, d) else {
-            continue;
+    level_len: &'a [usize],
+    done: &'a [Done],
+    done_len: &'a [usize],
+    cap: usize,
+    levels: usize,
+    /// Summed yaw (`[cos, sin]`) at each sample; `[0, 0]`: not prepared.
+    turn: &'a mut [[[f32; 2]; SAMPLES]],
+    reference: [[f32; 3]; MAX_JOINTS],
+    have_reference: bool,
+}
+
+impl spread::Futures for PlanFutures<'_, '_> {
+    type Point = [[[f32; 3]; MAX_JOINTS]; SAMPLES];
+
+    fn levels(&self) -> usize {
+        self.levels
+    }
+
+    fn cap(&self) -> usize {
+        self.cap
+    }
+
+    fn len(&self, level: usize) -> usize {
+        self.done_len.get(level).copied().unwrap_or(0).min(self.cap)
+    }
+
+    fn plan(&self, id: usize) -> Option<PathPlan> {
+        rebuild(self.entries, self.q, self.level_len, self.done.get(id)?)
+    }
+
+    fn prepare(&mut self, id: usize) {
+        let Some(plan) = self.plan(id) else {
+            return;
         };
+        let blob = self.blob;
+        let j = blob.joints();
+        let mut a = [[0.0f32; 3]; MAX_JOINTS];
+        let mut b = [[0.0f32; 3]; MAX_JOINTS];
+        let mut t = [[1.0f32, 0.0]; SAMPLES];
         // The summed yaw up to each segment, written to the samples that fall in it.
         let mut yaw = Yaw::IDENTITY;
         let mut prev_last = 0u32;
@@ -442,11 +518,11 @@ fn spread_ends(
                 break;
             }
             let onto = if k == 0 {
-                if !have_reference {
-                    reference = a;
-                    have_reference = true;
+                if !self.have_reference {
+                    self.reference = a;
+                    self.have_reference = true;
                 }
-                Some(&reference)
+                Some(&self.reference)
             } else if blob
                 .pose(prev_last.saturating_add(1) as usize, &mut b)
                 .is_some()
@@ -469,67 +545,41 @@ fn spread_ends(
             played = next;
             prev_last = seg.last;
         }
+        if let Some(slot) = self.turn.get_mut(id) {
+            *slot = t;
+        }
     }
-    let mut written = 0usize;
-    let mut picked = [[[0.0f32; 3]; MAX_JOINTS]; SAMPLES];
-    while written < out.len() {
-        // The candidate farthest on average from the picks (the first, cheapest, on
-        // ties); -1 = used.
-        let mut best: Option<usize> = None;
-        let mut best_far = -1.0f32;
-        for (i, f) in far.iter().enumerate() {
-            if *f >= 0.0 && *f > best_far {
-                best = Some(i);
-                best_far = *f;
-            }
-        }
-        let Some(bi) = best else { break };
-        if let Some(f) = far.get_mut(bi) {
-            *f = -1.0;
-        }
-        let Some(d) = pool.get(bi) else { break };
-        let Some(plan) = rebuild(entries, q, level_len, d) else {
-            continue;
+
+    fn point(&self, id: usize, out: &mut Self::Point) -> bool {
+        let Some(t) = self.turn.get(id).copied() else {
+            return false;
         };
-        if out.iter().take(written).any(|o| repeats(&plan, o)) {
-            continue;
+        if t.iter().any(|y| y[0] == 0.0 && y[1] == 0.0) {
+            return false;
         }
-        if let Some(slot) = out.get_mut(written) {
-            *slot = plan;
-            written = written.saturating_add(1);
-        }
-        let t = turn.get(bi).copied().unwrap_or([[1.0, 0.0]; SAMPLES]);
+        let Some(plan) = self.plan(id) else {
+            return false;
+        };
         let mut ok = true;
-        for (i, pk) in picked.iter_mut().enumerate() {
-            let yaw = t.get(i).copied().unwrap_or([1.0, 0.0]);
-            ok &= turned_pose(blob, &plan, i, yaw, pk);
+        for (i, (pose, yaw)) in out.iter_mut().zip(t.iter()).enumerate() {
+            ok &= turned_pose(self.blob, &plan, i, *yaw, pose);
         }
-        if !ok {
-            continue;
-        }
-        for ((f, c), t) in far.iter_mut().zip(pool).zip(turn.iter()) {
-            if *f < 0.0 {
-                continue;
-            }
-            let Some(cp) = rebuild(entries, q, level_len, c) else {
-                continue;
-            };
-            let mut dist = 0.0f32;
-            for (i, (pk, yaw)) in picked.iter().zip(t.iter()).enumerate() {
-                if !turned_pose(blob, &cp, i, *yaw, &mut b) {
-                    continue;
-                }
-                let mut sq = 0.0f32;
-                for (x, y) in pk.iter().zip(b.iter()).take(j) {
-                    let (dx, dy, dz) = (x[0] - y[0], x[1] - y[1], x[2] - y[2]);
-                    sq += dx * dx + dy * dy + dz * dz;
-                }
-                dist += libm::sqrtf(sq / j.max(1) as f32);
-            }
-            *f += dist;
-        }
+        ok
     }
-    Ok(written)
+
+    fn dist(&self, a: &Self::Point, b: &Self::Point) -> f32 {
+        let j = self.blob.joints();
+        let mut dist = 0.0f32;
+        for (pa, pb) in a.iter().zip(b.iter()) {
+            let mut sq = 0.0f32;
+            for (x, y) in pa.iter().zip(pb.iter()).take(j) {
+                let (dx, dy, dz) = (x[0] - y[0], x[1] - y[1], x[2] - y[2]);
+                sq += dx * dx + dy * dy + dz * dz;
+            }
+            dist += libm::sqrtf(sq / j.max(1) as f32);
+        }
+        dist
+    }
 }
 
 /// Frame offset along a path of `total` frames of sample `i` (the last sample is the

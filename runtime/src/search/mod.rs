@@ -11,6 +11,7 @@ mod heap;
 pub mod plan;
 pub mod pose_search;
 pub mod predict;
+pub mod spread;
 
 pub use complete::{CompletionJob, CompletionOptions};
 pub use plan::{PathPlan, Segment};

@@ -2,8 +2,9 @@
 //!
 //! Start candidates come from pose search on the last observed pose, re-ranked with the
 //! motion term over the last frames so that the direction of travel counts. A forward
-//! beam with up to J jumps then finds paths of exactly `horizon` further frames; the K
-//! cheapest that differ from each other are returned. Restoring one of them (from the
+//! beam with up to J jumps then finds paths of exactly `horizon` further frames, and the
+//! diversity pass of [`super::spread`] returns K of them that differ from each other and
+//! spread far apart (K whenever the search found K distinct futures). Restoring one of them (from the
 //! last observed pose, with no end pose) is the completion towards its end node that the
 //! paper describes, without a second search.
 
@@ -38,14 +39,18 @@ pub struct PredictionOptions {
     pub alpha: f32,
     /// Fewest frames between entering a take and jumping out of it.
     pub min_segment: u16,
-    /// Futures sharing more than this fraction of frames with a better one are dropped;
-    /// frames two futures play before they part (a common beginning) do not count.
+    /// Futures sharing more than this fraction of frames with a picked one are passed over
+    /// while others are left; frames two futures play before they part (a common
+    /// beginning) do not count. When too few are left to fill K, the bound is relaxed step
+    /// by step up to 1 (distinct futures; see [`super::spread`]).
     pub max_overlap: f32,
-    /// Finished paths kept for the diversity pass.
+    /// Finished paths kept per jump level (with `spread_pool > 0`; else overall).
     pub finished: u32,
-    /// Futures are picked from the `spread_pool * K` cheapest, greedily, each the farthest
-    /// on average from those already picked (poses sampled along each future, root-relative
-    /// and turned as the restore turns them; 0: simply the K cheapest that do not overlap).
+    /// The diversity pass ([`super::spread`]) pools the `spread_pool * K` cheapest futures
+    /// of each jump level and picks, level by level, the K farthest apart (poses sampled
+    /// along each future, root-relative and turned as the restore turns them): greedily,
+    /// then by swaps, so that the picks of J jumps spread at least as far as those of
+    /// J - 1. 0: simply the K cheapest that do not overlap.
     pub spread_pool: u16,
 }
 
@@ -63,7 +68,7 @@ impl Default for PredictionOptions {
             alpha: 0.7,
             min_segment: 10,
             max_overlap: 0.5,
-            finished: 4096,
+            finished: 1024,
             spread_pool: 8,
         }
     }

@@ -451,7 +451,7 @@ pub const PREDICTION_OPTS: PredictionOpts = PredictionOpts {
     alpha: 0.7,
     min_segment: 10,
     max_overlap: 0.5,
-    finished: 1024,
+    finished: 256,
     spread_pool: 8,
 };
 
