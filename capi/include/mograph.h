@@ -155,12 +155,14 @@ typedef struct MographPredictionOptions {
   float alpha;
   // Fewest frames between entering a take and leaving it.
   uint32_t min_segment;
-  // Futures sharing more than this fraction of frames with a better one are dropped.
+  // Futures sharing more than this fraction of frames with a picked one are passed over
+  // while others are left; to fill K the bound is relaxed step by step up to 1.
   float max_overlap;
-  // Finished paths kept for the diversity pass.
+  // Finished paths kept per jump level for the diversity pass.
   uint32_t finished;
-  // Futures are picked from the `spread_pool * K` cheapest by farthest-point selection
-  // on their end poses (0: the K cheapest that do not overlap; <= 65535).
+  // The diversity pass pools the `spread_pool * K` cheapest futures of each jump level
+  // and picks the K farthest apart, level by level (0: the K cheapest that do not
+  // overlap; <= 65535).
   uint32_t spread_pool;
 } MographPredictionOptions;
 

@@ -836,12 +836,14 @@ pub struct MographPredictionOptions {
     pub alpha: f32,
     /// Fewest frames between entering a take and leaving it.
     pub min_segment: u32,
-    /// Futures sharing more than this fraction of frames with a better one are dropped.
+    /// Futures sharing more than this fraction of frames with a picked one are passed over
+    /// while others are left; to fill K the bound is relaxed step by step up to 1.
     pub max_overlap: f32,
-    /// Finished paths kept for the diversity pass.
+    /// Finished paths kept per jump level for the diversity pass.
     pub finished: u32,
-    /// Futures are picked from the `spread_pool * K` cheapest by farthest-point selection
-    /// on their end poses (0: the K cheapest that do not overlap; <= 65535).
+    /// The diversity pass pools the `spread_pool * K` cheapest futures of each jump level
+    /// and picks the K farthest apart, level by level (0: the K cheapest that do not
+    /// overlap; <= 65535).
     pub spread_pool: u32,
 }
 
