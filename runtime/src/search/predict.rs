@@ -146,6 +146,7 @@ impl PredictionJob<'_, '_, '_> {
     pub fn arena_bytes(options: &PredictionOptions) -> usize {
         let mut p = ArenaPlan::default();
         p.take::<PoseMatch>(options.start_pool as usize);
+        p.take::<PoseMatch>(options.start_pool as usize);
         p.take::<PoseMatch>(options.start_candidates as usize);
         p.take::<Entry>(options.start_candidates as usize);
         options.beam_params().arena(&mut p);
@@ -186,17 +187,46 @@ impl PredictionJob<'_, '_, '_> {
             }
         }
         // Starts of one take closer than `(1 - max_overlap)` of the future would give
-        // jump-free futures that the diversity rule drops as repeats of each other: keep
-        // them that far apart (and at least two segments, as for completion).
+        // jump-free futures that the diversity rule passes over as repeats of each other:
+        // keep them that far apart (and at least two segments, as for completion). If that
+        // leaves fewer than `start_candidates`, the rest are topped up with matches only two
+        // segments apart (in order): their futures overlap the others', but they are
+        // distinct futures the diversity pass can fill K with once it relaxes the rule.
         let frames = self.horizon.saturating_add(1) as f32;
         let overlap_gap = libm::ceilf((1.0 - o.max_overlap) * frames) as u32;
-        let n = spread(
+        let segment_gap = (o.min_segment as u32).saturating_mul(2);
+        let close = arena.take::<PoseMatch>(o.start_pool as usize)?;
+        for (c, m) in close.iter_mut().zip(pool.iter()).take(kept) {
+            *c = *m;
+        }
+        let n_close = spread(blob, close, kept, segment_gap, MAX_SPREAD);
+        let mut n = spread(
             blob,
             pool,
             kept,
-            (o.min_segment as u32).saturating_mul(2).max(overlap_gap),
+            segment_gap.max(overlap_gap),
             MAX_SPREAD,
         );
+        let strict = n;
+        let room = (o.start_candidates as usize)
+            .min(MAX_SPREAD)
+            .min(pool.len());
+        for c in close.iter().take(n_close) {
+            if n >= room {
+                break;
+            }
+            let known = pool
+                .iter()
+                .take(strict)
+                .any(|m| m.frame == c.frame);
+            if known {
+                continue;
+            }
+            if let Some(slot) = pool.get_mut(n) {
+                *slot = *c;
+                n = n.saturating_add(1);
+            }
+        }
 
         // Re-rank with the motion term over the last MOTION_WINDOW frames.
         let w = observed.min(MOTION_WINDOW);
