@@ -337,13 +337,16 @@ fn predictions(
         "\nPrediction, K = 50, {} frames after 10 observed (held-out takes, {} queries):\n",
         horizon, count
     );
-    println!("| J | futures returned (mean) | APD m | search median ms |\n|---|---|---|---|");
+    println!(
+        "| J | futures returned (mean) | queries with all 50 | APD m | search median ms |\n\
+         |---|---|---|---|---|"
+    );
     for jumps in [0u8, 2, 4, 6] {
         let options = PredictionOptions {
             max_jumps: jumps,
             ..Default::default()
         };
-        let (mut n_sum, mut apd_sum, mut times) = (0usize, 0.0f64, Vec::new());
+        let (mut n_sum, mut full, mut apd_sum, mut times) = (0usize, 0usize, 0.0f64, Vec::new());
         for h in &histories {
             let t = Instant::now();
             let mut arena = vec![0u8; PredictionJob::arena_bytes(&options)];
@@ -373,10 +376,11 @@ fn predictions(
                 .collect();
             let refs: Vec<&[f32]> = flat.iter().map(|f| f.as_slice()).collect();
             n_sum += n;
+            full += usize::from(n == plans.len());
             apd_sum += metrics::apd(&refs);
         }
         println!(
-            "| {jumps} | {:.1} | {:.3} | {:.2} |",
+            "| {jumps} | {:.1} | {full} of {count} | {:.3} | {:.2} |",
             n_sum as f64 / count as f64,
             apd_sum / count as f64,
             median(&mut times)

@@ -200,13 +200,7 @@ impl PredictionJob<'_, '_, '_> {
             *c = *m;
         }
         let n_close = spread(blob, close, kept, segment_gap, MAX_SPREAD);
-        let mut n = spread(
-            blob,
-            pool,
-            kept,
-            segment_gap.max(overlap_gap),
-            MAX_SPREAD,
-        );
+        let mut n = spread(blob, pool, kept, segment_gap.max(overlap_gap), MAX_SPREAD);
         let strict = n;
         let room = (o.start_candidates as usize)
             .min(MAX_SPREAD)
@@ -215,10 +209,7 @@ impl PredictionJob<'_, '_, '_> {
             if n >= room {
                 break;
             }
-            let known = pool
-                .iter()
-                .take(strict)
-                .any(|m| m.frame == c.frame);
+            let known = pool.iter().take(strict).any(|m| m.frame == c.frame);
             if known {
                 continue;
             }

@@ -140,7 +140,10 @@ pub fn select<F: Futures>(
 impl<F: Futures> Sel<'_, '_, '_, F> {
     fn level_of(&self, id: usize) -> (usize, usize) {
         let cap = self.f.cap().max(1);
-        (id.checked_div(cap).unwrap_or(0), id.checked_rem(cap).unwrap_or(0))
+        (
+            id.checked_div(cap).unwrap_or(0),
+            id.checked_rem(cap).unwrap_or(0),
+        )
     }
     fn id(&self, level: usize, i: usize) -> usize {
         level.saturating_mul(self.f.cap()).saturating_add(i)
