@@ -185,15 +185,15 @@ fn prediction_gives_diverse_futures_that_grow_with_jumps() {
     assert!(apd_by_j[2] >= apd_by_j[0], "{apd_by_j:?}");
 }
 
-/// K = 50 futures of 2 s from several windows of the held-out take: every window gets
-/// futures (a last pose that ends a take used to get none) and allowing jumps never gives
-/// fewer. On this small graph K is not filled, and the futures jumps add are closer to each
-/// other than the few jump-free ones, so APD over all of them falls with J; compared on
-/// equal counts (the first as many futures as J = 0 returns, picked greedily for APD) the
-/// J = 2 futures must spread at least as far.
+/// K = 50 futures of 2 s from several windows of the held-out take: every window gets all
+/// 50 (the diversity pass relaxes the overlap rule step by step rather than return fewer,
+/// and this graph has far more than 50 distinct futures of 2 s for every window), and the
+/// mean APD of the restored futures does not fall from J = 0 to 2 to 4 (the picks for J
+/// are those for J - 1 plus what the paths of J jumps add or swap in).
 #[test]
 fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
     use mograph_runtime::search::{PredictionJob, PredictionOptions};
+    const K: usize = 50;
     let bytes = graph_without_held_out();
     let blob = Blob::open(&bytes).unwrap();
     let (take, j) = held_out_take();
@@ -202,17 +202,17 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
     let ends: Vec<usize> = (1..=4).map(|i| 10 + i * (frames - 10) / 4).collect();
     let mut apd_mean = Vec::new();
     let mut counts = Vec::new();
-    for max_jumps in [0u8, 2] {
+    for max_jumps in [0u8, 2, 4] {
         let options = PredictionOptions {
             max_jumps,
             search: SearchMode::Exact,
             ..Default::default()
         };
         let (mut apd_sum, mut n_all) = (0.0f64, Vec::new());
-        for (w, &end) in ends.iter().enumerate() {
+        for &end in &ends {
             let history = &take[(end - 10) * j..end * j];
             let mut buf = vec![0u8; PredictionJob::arena_bytes(&options)];
-            let mut plans = vec![PathPlan::default(); 50];
+            let mut plans = vec![PathPlan::default(); K];
             let n = PredictionJob {
                 blob: &blob,
                 history,
@@ -222,7 +222,11 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
             }
             .run(&mut Arena::new(&mut buf))
             .unwrap();
-            assert!(n >= 1, "window ending at {end}, J = {max_jumps}: no future");
+            for a in 0..n {
+                for b in a + 1..n {
+                    assert_ne!(plans[a], plans[b], "window ending at {end}: a future twice");
+                }
+            }
             let futures = mograph::query::restore_all(
                 &blob,
                 &plans[..n],
@@ -236,20 +240,21 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
                 .iter()
                 .map(|m| metrics::root_relative(&m.frames[j..], j))
                 .collect();
-            // As many futures as J = 0 gave for this window.
-            let m = counts.first().map_or(n, |c: &Vec<usize>| c[w].min(n));
-            let refs: Vec<&[f32]> = flat.iter().take(m).map(|f| f.as_slice()).collect();
+            let refs: Vec<&[f32]> = flat.iter().map(|f| f.as_slice()).collect();
             apd_sum += metrics::apd(&refs);
             n_all.push(n);
         }
         let apd = apd_sum / ends.len() as f64;
-        println!("J = {max_jumps}: futures {n_all:?} of 50, mean APD of the first as many as J = 0 gives {apd:.3}");
+        println!("J = {max_jumps}: futures {n_all:?} of {K}, mean APD {apd:.4}");
         apd_mean.push(apd);
         counts.push(n_all);
     }
-    for (a, b) in counts[0].iter().zip(&counts[1]) {
-        assert!(b >= a, "{counts:?}");
+    for c in &counts {
+        assert!(c.iter().all(|&n| n == K), "{counts:?}");
     }
     assert!(apd_mean[0] > 0.0);
-    assert!(apd_mean[1] >= apd_mean[0], "{apd_mean:?}");
+    assert!(
+        apd_mean[0] <= apd_mean[1] && apd_mean[1] <= apd_mean[2],
+        "{apd_mean:?}"
+    );
 }
