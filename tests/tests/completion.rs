@@ -185,11 +185,15 @@ fn prediction_gives_diverse_futures_that_grow_with_jumps() {
     assert!(apd_by_j[2] >= apd_by_j[0], "{apd_by_j:?}");
 }
 
-/// K = 50 futures of 2 s from several windows of the held-out take: every window gets all
-/// 50 (the diversity pass relaxes the overlap rule step by step rather than return fewer,
-/// and this graph has far more than 50 distinct futures of 2 s for every window), and the
-/// mean APD of the restored futures does not fall from J = 0 to 2 to 4 (the picks for J
-/// are those for J - 1 plus what the paths of J jumps add or swap in).
+/// Futures of 2 s from several windows of the held-out take, for J = 0, 2, 4.
+///
+/// Filling: with K = 50 every window gets as many as a run with room for 1000 finds (all
+/// the distinct futures the search has), up to 50; with jumps that is all 50. APD: with K
+/// the smallest count J = 0 fills on every window, so that every J fills K, the mean APD
+/// of the restored futures does not fall from J = 0 to 2 to 4 (the picks for J are those
+/// for J - 1 plus what the paths of J jumps add or swap in); with K = 50 (full for J >= 2)
+/// it does not fall from J = 2 to 4. APD over a different number of futures is a mean over
+/// different pairs, so J = 0 with fewer futures is not compared at K = 50.
 #[test]
 fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
     use mograph_runtime::search::{PredictionJob, PredictionOptions};
@@ -200,61 +204,85 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
     let frames = take.len() / j;
     let horizon = 60u32;
     let ends: Vec<usize> = (1..=4).map(|i| 10 + i * (frames - 10) / 4).collect();
-    let mut apd_mean = Vec::new();
-    let mut counts = Vec::new();
-    for max_jumps in [0u8, 2, 4] {
+    // (count, APD of the restored futures) of one window.
+    let predict = |max_jumps: u8, end: usize, k: usize| -> (usize, f64) {
         let options = PredictionOptions {
             max_jumps,
             search: SearchMode::Exact,
             ..Default::default()
         };
-        let (mut apd_sum, mut n_all) = (0.0f64, Vec::new());
+        let history = &take[(end - 10) * j..end * j];
+        let mut buf = vec![0u8; PredictionJob::arena_bytes(&options)];
+        let mut plans = vec![PathPlan::default(); k];
+        let n = PredictionJob {
+            blob: &blob,
+            history,
+            horizon,
+            options,
+            out: &mut plans,
+        }
+        .run(&mut Arena::new(&mut buf))
+        .unwrap();
+        for a in 0..n {
+            for b in a + 1..n {
+                assert_ne!(plans[a], plans[b], "window ending at {end}: a future twice");
+            }
+        }
+        let futures = mograph::query::restore_all(
+            &blob,
+            &plans[..n],
+            &history[9 * j..],
+            None,
+            horizon as usize + 1,
+            RestoreOptions::default(),
+        )
+        .unwrap();
+        let flat: Vec<Vec<f32>> = futures
+            .iter()
+            .map(|m| metrics::root_relative(&m.frames[j..], j))
+            .collect();
+        let refs: Vec<&[f32]> = flat.iter().map(|f| f.as_slice()).collect();
+        (n, metrics::apd(&refs))
+    };
+    let jumps = [0u8, 2, 4];
+    let mut counts = Vec::new();
+    let mut apd_k = Vec::new();
+    for &max_jumps in &jumps {
+        let (mut n_all, mut apd_sum) = (Vec::new(), 0.0f64);
         for &end in &ends {
-            let history = &take[(end - 10) * j..end * j];
-            let mut buf = vec![0u8; PredictionJob::arena_bytes(&options)];
-            let mut plans = vec![PathPlan::default(); K];
-            let n = PredictionJob {
-                blob: &blob,
-                history,
-                horizon,
-                options,
-                out: &mut plans,
+            let (n, apd) = predict(max_jumps, end, K);
+            let (all, _) = predict(max_jumps, end, 1000);
+            assert!(n >= 1, "window ending at {end}, J = {max_jumps}: no future");
+            assert_eq!(n, all.min(K), "window ending at {end}, J = {max_jumps}");
+            if max_jumps > 0 {
+                assert_eq!(n, K, "window ending at {end}, J = {max_jumps}");
             }
-            .run(&mut Arena::new(&mut buf))
-            .unwrap();
-            for a in 0..n {
-                for b in a + 1..n {
-                    assert_ne!(plans[a], plans[b], "window ending at {end}: a future twice");
-                }
-            }
-            let futures = mograph::query::restore_all(
-                &blob,
-                &plans[..n],
-                &history[9 * j..],
-                None,
-                horizon as usize + 1,
-                RestoreOptions::default(),
-            )
-            .unwrap();
-            let flat: Vec<Vec<f32>> = futures
-                .iter()
-                .map(|m| metrics::root_relative(&m.frames[j..], j))
-                .collect();
-            let refs: Vec<&[f32]> = flat.iter().map(|f| f.as_slice()).collect();
-            apd_sum += metrics::apd(&refs);
             n_all.push(n);
+            apd_sum += apd;
         }
         let apd = apd_sum / ends.len() as f64;
         println!("J = {max_jumps}: futures {n_all:?} of {K}, mean APD {apd:.4}");
-        apd_mean.push(apd);
         counts.push(n_all);
+        apd_k.push(apd);
     }
-    for c in &counts {
-        assert!(c.iter().all(|&n| n == K), "{counts:?}");
+    assert!(apd_k[1] > 0.0 && apd_k[1] <= apd_k[2], "{apd_k:?}");
+    // Equal counts: K that J = 0 fills everywhere.
+    let k0 = *counts[0].iter().min().unwrap();
+    assert!(k0 >= 2, "{counts:?}");
+    let mut apd_eq = Vec::new();
+    for &max_jumps in &jumps {
+        let mut apd_sum = 0.0f64;
+        for &end in &ends {
+            let (n, apd) = predict(max_jumps, end, k0);
+            assert_eq!(n, k0);
+            apd_sum += apd;
+        }
+        apd_eq.push(apd_sum / ends.len() as f64);
     }
-    assert!(apd_mean[0] > 0.0);
+    println!("K = {k0}: mean APD by J {apd_eq:?}");
+    assert!(apd_eq[0] > 0.0);
     assert!(
-        apd_mean[0] <= apd_mean[1] && apd_mean[1] <= apd_mean[2],
-        "{apd_mean:?}"
+        apd_eq[0] <= apd_eq[1] && apd_eq[1] <= apd_eq[2],
+        "{apd_eq:?}"
     );
 }
