@@ -185,73 +185,106 @@ fn prediction_gives_diverse_futures_that_grow_with_jumps() {
     assert!(apd_by_j[2] >= apd_by_j[0], "{apd_by_j:?}");
 }
 
-/// K = 50 futures of 2 s from several windows of the held-out take: every window gets
-/// futures (a last pose that ends a take used to get none) and allowing jumps never gives
-/// fewer. On this small graph K is not filled, and the futures jumps add are closer to each
-/// other than the few jump-free ones, so APD over all of them falls with J; compared on
-/// equal counts (the first as many futures as J = 0 returns, picked greedily for APD) the
-/// J = 2 futures must spread at least as far.
+/// Futures of 2 s from several windows of the held-out take, for J = 0, 2, 4.
+///
+/// Filling: with K = 50 every window gets as many as a run with room for 1000 finds (all
+/// the distinct futures the search has), up to 50; with jumps that is all 50. APD: with K
+/// the smallest count J = 0 fills on every window, so that every J fills K, the mean APD
+/// of the restored futures does not fall from J = 0 to 2 to 4 (the picks for J are those
+/// for J - 1 plus what the paths of J jumps add or swap in); with K = 50 (full for J >= 2)
+/// it does not fall from J = 2 to 4. APD over a different number of futures is a mean over
+/// different pairs, so J = 0 with fewer futures is not compared at K = 50.
 #[test]
 fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
     use mograph_runtime::search::{PredictionJob, PredictionOptions};
+    const K: usize = 50;
     let bytes = graph_without_held_out();
     let blob = Blob::open(&bytes).unwrap();
     let (take, j) = held_out_take();
     let frames = take.len() / j;
     let horizon = 60u32;
     let ends: Vec<usize> = (1..=4).map(|i| 10 + i * (frames - 10) / 4).collect();
-    let mut apd_mean = Vec::new();
-    let mut counts = Vec::new();
-    for max_jumps in [0u8, 2] {
+    // (count, APD of the restored futures) of one window.
+    let predict = |max_jumps: u8, end: usize, k: usize| -> (usize, f64) {
         let options = PredictionOptions {
             max_jumps,
             search: SearchMode::Exact,
             ..Default::default()
         };
-        let (mut apd_sum, mut n_all) = (0.0f64, Vec::new());
-        for (w, &end) in ends.iter().enumerate() {
-            let history = &take[(end - 10) * j..end * j];
-            let mut buf = vec![0u8; PredictionJob::arena_bytes(&options)];
-            let mut plans = vec![PathPlan::default(); 50];
-            let n = PredictionJob {
-                blob: &blob,
-                history,
-                horizon,
-                options,
-                out: &mut plans,
+        let history = &take[(end - 10) * j..end * j];
+        let mut buf = vec![0u8; PredictionJob::arena_bytes(&options)];
+        let mut plans = vec![PathPlan::default(); k];
+        let n = PredictionJob {
+            blob: &blob,
+            history,
+            horizon,
+            options,
+            out: &mut plans,
+        }
+        .run(&mut Arena::new(&mut buf))
+        .unwrap();
+        for a in 0..n {
+            for b in a + 1..n {
+                assert_ne!(plans[a], plans[b], "window ending at {end}: a future twice");
             }
-            .run(&mut Arena::new(&mut buf))
-            .unwrap();
+        }
+        let futures = mograph::query::restore_all(
+            &blob,
+            &plans[..n],
+            &history[9 * j..],
+            None,
+            horizon as usize + 1,
+            RestoreOptions::default(),
+        )
+        .unwrap();
+        let flat: Vec<Vec<f32>> = futures
+            .iter()
+            .map(|m| metrics::root_relative(&m.frames[j..], j))
+            .collect();
+        let refs: Vec<&[f32]> = flat.iter().map(|f| f.as_slice()).collect();
+        (n, metrics::apd(&refs))
+    };
+    let jumps = [0u8, 2, 4];
+    let mut counts = Vec::new();
+    let mut apd_k = Vec::new();
+    for &max_jumps in &jumps {
+        let (mut n_all, mut apd_sum) = (Vec::new(), 0.0f64);
+        for &end in &ends {
+            let (n, apd) = predict(max_jumps, end, K);
+            let (all, _) = predict(max_jumps, end, 1000);
             assert!(n >= 1, "window ending at {end}, J = {max_jumps}: no future");
-            let futures = mograph::query::restore_all(
-                &blob,
-                &plans[..n],
-                &history[9 * j..],
-                None,
-                horizon as usize + 1,
-                RestoreOptions::default(),
-            )
-            .unwrap();
-            let flat: Vec<Vec<f32>> = futures
-                .iter()
-                .map(|m| metrics::root_relative(&m.frames[j..], j))
-                .collect();
-            // As many futures as J = 0 gave for this window.
-            let m = counts.first().map_or(n, |c: &Vec<usize>| c[w].min(n));
-            let refs: Vec<&[f32]> = flat.iter().take(m).map(|f| f.as_slice()).collect();
-            apd_sum += metrics::apd(&refs);
+            assert_eq!(n, all.min(K), "window ending at {end}, J = {max_jumps}");
+            if max_jumps > 0 {
+                assert_eq!(n, K, "window ending at {end}, J = {max_jumps}");
+            }
             n_all.push(n);
+            apd_sum += apd;
         }
         let apd = apd_sum / ends.len() as f64;
-        println!("J = {max_jumps}: futures {n_all:?} of 50, mean APD of the first as many as J = 0 gives {apd:.3}");
-        apd_mean.push(apd);
+        println!("J = {max_jumps}: futures {n_all:?} of {K}, mean APD {apd:.4}");
         counts.push(n_all);
+        apd_k.push(apd);
     }
-    for (a, b) in counts[0].iter().zip(&counts[1]) {
-        assert!(b >= a, "{counts:?}");
+    assert!(apd_k[1] > 0.0 && apd_k[1] <= apd_k[2], "{apd_k:?}");
+    // Equal counts: K that J = 0 fills everywhere.
+    let k0 = *counts[0].iter().min().unwrap();
+    assert!(k0 >= 2, "{counts:?}");
+    let mut apd_eq = Vec::new();
+    for &max_jumps in &jumps {
+        let mut apd_sum = 0.0f64;
+        for &end in &ends {
+            let (n, apd) = predict(max_jumps, end, k0);
+            assert_eq!(n, k0);
+            apd_sum += apd;
+        }
+        apd_eq.push(apd_sum / ends.len() as f64);
     }
-    assert!(apd_mean[0] > 0.0);
-    assert!(apd_mean[1] >= apd_mean[0], "{apd_mean:?}");
+    println!("K = {k0}: mean APD by J {apd_eq:?}");
+    assert!(apd_eq[0] > 0.0);
+    assert!(
+        apd_eq[0] <= apd_eq[1] && apd_eq[1] <= apd_eq[2],
+        "{apd_eq:?}"
+    );
 }
 
 /// The per-query frame bound must cover every node the jump bound says can reach the

@@ -2,8 +2,9 @@
 //!
 //! Start candidates come from pose search on the last observed pose, re-ranked with the
 //! motion term over the last frames so that the direction of travel counts. A forward
-//! beam with up to J jumps then finds paths of exactly `horizon` further frames; the K
-//! cheapest that differ from each other are returned. Restoring one of them (from the
+//! beam with up to J jumps then finds paths of exactly `horizon` further frames, and the
+//! diversity pass of [`super::spread`] returns K of them that differ from each other and
+//! spread far apart (K whenever the search found K distinct futures). Restoring one of them (from the
 //! last observed pose, with no end pose) is the completion towards its end node that the
 //! paper describes, without a second search.
 
@@ -38,14 +39,18 @@ pub struct PredictionOptions {
     pub alpha: f32,
     /// Fewest frames between entering a take and jumping out of it.
     pub min_segment: u16,
-    /// Futures sharing more than this fraction of frames with a better one are dropped;
-    /// frames two futures play before they part (a common beginning) do not count.
+    /// Futures sharing more than this fraction of frames with a picked one are passed over
+    /// while others are left; frames two futures play before they part (a common
+    /// beginning) do not count. When too few are left to fill K, the bound is relaxed step
+    /// by step up to 1 (distinct futures; see [`super::spread`]).
     pub max_overlap: f32,
-    /// Finished paths kept for the diversity pass.
+    /// Finished paths kept per jump level (with `spread_pool > 0`; else overall).
     pub finished: u32,
-    /// Futures are picked from the `spread_pool * K` cheapest, greedily, each the farthest
-    /// on average from those already picked (poses sampled along each future, root-relative
-    /// and turned as the restore turns them; 0: simply the K cheapest that do not overlap).
+    /// The diversity pass ([`super::spread`]) pools the `spread_pool * K` cheapest futures
+    /// of each jump level and picks, level by level, the K farthest apart (poses sampled
+    /// along each future, root-relative and turned as the restore turns them): greedily,
+    /// then by swaps, so that the picks of J jumps spread at least as far as those of
+    /// J - 1. 0: simply the K cheapest that do not overlap.
     pub spread_pool: u16,
 }
 
@@ -63,7 +68,7 @@ impl Default for PredictionOptions {
             alpha: 0.7,
             min_segment: 10,
             max_overlap: 0.5,
-            finished: 4096,
+            finished: 1024,
             spread_pool: 8,
         }
     }
@@ -141,6 +146,7 @@ impl PredictionJob<'_, '_, '_> {
     pub fn arena_bytes(options: &PredictionOptions) -> usize {
         let mut p = ArenaPlan::default();
         p.take::<PoseMatch>(options.start_pool as usize);
+        p.take::<PoseMatch>(options.start_pool as usize);
         p.take::<PoseMatch>(options.start_candidates as usize);
         p.take::<Entry>(options.start_candidates as usize);
         options.beam_params().arena(&mut p);
@@ -181,17 +187,37 @@ impl PredictionJob<'_, '_, '_> {
             }
         }
         // Starts of one take closer than `(1 - max_overlap)` of the future would give
-        // jump-free futures that the diversity rule drops as repeats of each other: keep
-        // them that far apart (and at least two segments, as for completion).
+        // jump-free futures that the diversity rule passes over as repeats of each other:
+        // keep them that far apart (and at least two segments, as for completion). If that
+        // leaves fewer than `start_candidates`, the rest are topped up with matches only two
+        // segments apart (in order): their futures overlap the others', but they are
+        // distinct futures the diversity pass can fill K with once it relaxes the rule.
         let frames = self.horizon.saturating_add(1) as f32;
         let overlap_gap = libm::ceilf((1.0 - o.max_overlap) * frames) as u32;
-        let n = spread(
-            blob,
-            pool,
-            kept,
-            (o.min_segment as u32).saturating_mul(2).max(overlap_gap),
-            MAX_SPREAD,
-        );
+        let segment_gap = (o.min_segment as u32).saturating_mul(2);
+        let close = arena.take::<PoseMatch>(o.start_pool as usize)?;
+        for (c, m) in close.iter_mut().zip(pool.iter()).take(kept) {
+            *c = *m;
+        }
+        let n_close = spread(blob, close, kept, segment_gap, MAX_SPREAD);
+        let mut n = spread(blob, pool, kept, segment_gap.max(overlap_gap), MAX_SPREAD);
+        let strict = n;
+        let room = (o.start_candidates as usize)
+            .min(MAX_SPREAD)
+            .min(pool.len());
+        for c in close.iter().take(n_close) {
+            if n >= room {
+                break;
+            }
+            let known = pool.iter().take(strict).any(|m| m.frame == c.frame);
+            if known {
+                continue;
+            }
+            if let Some(slot) = pool.get_mut(n) {
+                *slot = *c;
+                n = n.saturating_add(1);
+            }
+        }
 
         // Re-rank with the motion term over the last MOTION_WINDOW frames.
         let w = observed.min(MOTION_WINDOW);
