@@ -698,6 +698,11 @@ impl<'a> Blob<'a> {
             .filter(|s| f < s.first_frame.saturating_add(s.frames))
     }
 
+    /// Index of the sequence holding node `n`.
+    pub fn node_sequence_index(&self, n: u32) -> Option<u32> {
+        self.node_seq.get(n as usize)
+    }
+
     /// The sequence holding node `n`.
     pub fn sequence_of_node(&self, n: u32) -> Option<SequenceRef> {
         self.sequence(self.node_seq.get(n as usize)? as usize)
@@ -771,6 +776,17 @@ impl<'a> Blob<'a> {
                 kind: self.edge_kinds.get(e)?,
                 cost: self.edge_costs.get(e)?,
             })
+        })
+    }
+
+    /// Targets of node `n`'s transition edges (sequence edges left out, costs not read): the
+    /// per-query bounds walk every edge of much of the graph and need nothing else.
+    pub fn transition_targets(&self, n: u32) -> impl Iterator<Item = u32> + '_ {
+        let (a, b) = self.edge_range(n).unwrap_or((0, 0));
+        (a..b).filter_map(move |e| {
+            (self.edge_kinds.get(e)? == edge_kind::TRANSITION)
+                .then(|| self.edge_targets.get(e))
+                .flatten()
         })
     }
 

@@ -6,7 +6,7 @@
 //! it (implicit), and transition edges are symmetric (validated by `Blob::open`), so the
 //! reverse graph needs no storage of its own.
 
-use crate::blob::{edge_kind, Blob};
+use crate::blob::Blob;
 
 /// Stored for nodes from which no end candidate is reachable within the jump limit.
 pub const UNREACHABLE: u8 = u8::MAX;
@@ -48,13 +48,9 @@ pub fn jumps_to_targets(
             if dist.get(m).copied() != Some(k) {
                 continue;
             }
-            for e in blob.edges(m as u32) {
-                // By symmetry `e.target -> m` is a transition too.
-                if e.kind != edge_kind::TRANSITION {
-                    continue;
-                }
-                let (Some(seq), Some(f)) =
-                    (blob.sequence_of_node(e.target), blob.node_frame(e.target))
+            for target in blob.transition_targets(m as u32) {
+                // By symmetry `target -> m` is a transition too.
+                let (Some(seq), Some(f)) = (blob.sequence_of_node(target), blob.node_frame(target))
                 else {
                     continue;
                 };
@@ -182,12 +178,9 @@ pub fn frames_to_targets(
 /// came down (transitions are symmetric, so these are the takes `n` links to). Only the
 /// changed nodes' neighbours can improve, so nothing else is swept again.
 fn mark_neighbours(blob: &Blob, n: u32, dirty: &mut [u8]) {
-    for e in blob.edges(n) {
-        if e.kind != edge_kind::TRANSITION {
-            continue;
-        }
-        if let Some(t) = blob.sequence_of_node(e.target) {
-            if let Some(d) = dirty.get_mut(t.index as usize) {
+    for target in blob.transition_targets(n) {
+        if let Some(t) = blob.node_sequence_index(target) {
+            if let Some(d) = dirty.get_mut(t as usize) {
                 // Not yet swept this round (1) stays 1; otherwise sweep next round.
                 if *d == 0 {
                     *d = 2;
@@ -227,15 +220,10 @@ fn sweep_take(
                 break;
             }
             let mut via = u64::MAX;
-            for edge in blob.edges(x as u32) {
-                if edge.kind == edge_kind::TRANSITION {
-                    let f = frames
-                        .get(edge.target as usize)
-                        .copied()
-                        .unwrap_or(NO_FRAMES);
-                    if f != NO_FRAMES {
-                        via = via.min(f as u64);
-                    }
+            for target in blob.transition_targets(x as u32) {
+                let f = frames.get(target as usize).copied().unwrap_or(NO_FRAMES);
+                if f != NO_FRAMES {
+                    via = via.min(f as u64);
                 }
             }
             if via != u64::MAX {
