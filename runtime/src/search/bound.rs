@@ -50,17 +50,29 @@ pub fn jumps_to_targets(
             }
             for target in blob.transition_targets(m as u32) {
                 // By symmetry `target -> m` is a transition too.
-                let (Some(seq), Some(f)) = (blob.sequence_of_node(target), blob.node_frame(target))
-                else {
+                let Some(f) = blob.node_frame(target) else {
                     continue;
                 };
-                changed |= mark_before(
-                    blob,
-                    seq,
-                    f.saturating_sub(min_segment),
-                    k.saturating_add(1),
-                    dist,
-                );
+                let limit = f.saturating_sub(min_segment);
+                // Shortcut: when the node before `target` is in its take and early enough,
+                // it is the last node at or before `limit`; marked nodes form a prefix of
+                // their take, so if it is marked already there is nothing to add.
+                if limit < f {
+                    if let Some(prev) = target.checked_sub(1) {
+                        let same =
+                            blob.node_sequence_index(prev) == blob.node_sequence_index(target);
+                        if same
+                            && blob.node_frame(prev).is_some_and(|p| p <= limit)
+                            && dist.get(prev as usize).is_some_and(|&d| d != UNREACHABLE)
+                        {
+                            continue;
+                        }
+                    }
+                }
+                let Some(seq) = blob.sequence_of_node(target) else {
+                    continue;
+                };
+                changed |= mark_before(blob, seq, limit, k.saturating_add(1), dist);
             }
         }
         if !changed {
