@@ -166,6 +166,68 @@ pub fn aligned_sq_sum(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
     (s.norms - 2.0 * r).max(0.0) + s.vertical
 }
 
+/// A query pose centred once for many [`aligned_sq_sum`]s against it: pose search compares
+/// one query with hundreds (brute force: every) database poses, and the query's half of
+/// the sums is the same every time.
+#[derive(Clone, Copy, Debug)]
+pub struct PreparedPose {
+    /// Floor-centred `[x, z]` per joint.
+    xz: [[f32; 2]; crate::blob::MAX_JOINTS],
+    /// Height per joint.
+    y: [f32; crate::blob::MAX_JOINTS],
+    /// Sum of the centred `x^2 + z^2`.
+    norm: f32,
+    joints: usize,
+}
+
+impl PreparedPose {
+    /// Prepares `a` (extra joints past [`crate::blob::MAX_JOINTS`] are ignored).
+    pub fn new(a: &[[f32; 3]]) -> PreparedPose {
+        let mut p = PreparedPose {
+            xz: [[0.0; 2]; crate::blob::MAX_JOINTS],
+            y: [0.0; crate::blob::MAX_JOINTS],
+            norm: 0.0,
+            joints: a.len().min(crate::blob::MAX_JOINTS),
+        };
+        let a = a.get(..p.joints).unwrap_or(&[]);
+        let c = floor_centroid(a);
+        for ((xz, y), q) in p.xz.iter_mut().zip(p.y.iter_mut()).zip(a) {
+            *xz = [q[0] - c[0], q[2] - c[1]];
+            *y = q[1];
+            p.norm += xz[0] * xz[0] + xz[1] * xz[1];
+        }
+        p
+    }
+
+    /// [`aligned_sq_sum`]`(a, b)` for the prepared `a`, equal up to float rounding, in one
+    /// pass over `b` and without centring it: the centred query sums to zero, so `b`'s
+    /// centroid drops out of the cross terms. A shift of `b` on the floor changes nothing,
+    /// so callers pass `x` and `z` relative to the root to keep the sums small (exact
+    /// enough: the centred `b` norm is a difference of two sums of that size).
+    pub fn sq_sum(&self, b: &[[f32; 3]]) -> f32 {
+        let n = self.joints.min(b.len());
+        let (mut sx, mut sz, mut bb) = (0.0f32, 0.0f32, 0.0f32);
+        let (mut dot, mut cross, mut vertical) = (0.0f32, 0.0f32, 0.0f32);
+        // Slices of one length, so the loop carries no per-joint bounds tests.
+        let (Some(xz), Some(y), Some(b)) = (self.xz.get(..n), self.y.get(..n), b.get(..n)) else {
+            return 0.0;
+        };
+        for ((a, ay), q) in xz.iter().zip(y).zip(b) {
+            let (bx, bz) = (q[0], q[2]);
+            sx += bx;
+            sz += bz;
+            bb += bx * bx + bz * bz;
+            dot += bx * a[0] + bz * a[1];
+            cross += bx * a[1] - bz * a[0];
+            let dy = ay - q[1];
+            vertical += dy * dy;
+        }
+        let norm_b = (bb - (sx * sx + sz * sz) / n.max(1) as f32).max(0.0);
+        let r = libm::sqrtf(dot * dot + cross * cross);
+        (self.norm + norm_b - 2.0 * r).max(0.0) + vertical
+    }
+}
+
 /// Aligned pose distance: root-mean-square joint distance in metres after [`align`].
 pub fn pose_distance(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
     let n = a.len().min(b.len()).max(1) as f32;
@@ -227,6 +289,27 @@ mod tests {
         let found = align(&a, &b);
         assert!((found.yaw.angle() - 1.1).abs() < 1e-4);
         assert!((found.shift[0] - 3.0).abs() < 1e-4 && (found.shift[1] + 2.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn prepared_pose_gives_the_same_sum_and_ignores_a_floor_shift_of_b() {
+        let a = pose();
+        let mut b = a.map(|p| {
+            FloorTransform {
+                yaw: Yaw::from_angle(0.7),
+                shift: [0.4, -0.3],
+            }
+            .apply(p)
+        });
+        b[1][1] += 0.05;
+        b[3][0] -= 0.08;
+        let want = aligned_sq_sum(&a, &b);
+        let prepared = PreparedPose::new(&a);
+        assert!(want > 1e-3);
+        assert!((prepared.sq_sum(&b) - want).abs() < 1e-6 * want.max(1.0));
+        let shifted = b.map(|p| [p[0] + 2.5, p[1], p[2] - 1.5]);
+        assert!((prepared.sq_sum(&shifted) - want).abs() < 1e-5);
+        assert!(prepared.sq_sum(&a) < 1e-6);
     }
 
     #[test]

@@ -96,8 +96,15 @@ pub const fn code_words(bits: u8) -> usize {
 /// Hamming distance of two codes (every word; unused words are 0 in both).
 #[inline]
 pub fn hamming(a: &Code, b: &Code) -> u32 {
+    hamming_words(a, b, MAX_CODE_WORDS)
+}
+
+/// [`hamming`] over the first `words` words only: the same for codes of at most
+/// `64 * words` bits, whose other words are zero (pose search skips the empty word).
+#[inline]
+pub fn hamming_words(a: &Code, b: &Code, words: usize) -> u32 {
     let mut d = 0u32;
-    for (x, y) in a.iter().zip(b) {
+    for (x, y) in a.iter().zip(b).take(words) {
         d = d.saturating_add((x ^ y).count_ones());
     }
     d

@@ -790,6 +790,22 @@ impl<'a> Blob<'a> {
         })
     }
 
+    /// Node `n`'s transition edges as `(edge index, target)`; [`edge_cost`](Self::edge_cost)
+    /// reads a cost only for the edges a search keeps.
+    pub fn transitions(&self, n: u32) -> impl Iterator<Item = (usize, u32)> + '_ {
+        let (a, b) = self.edge_range(n).unwrap_or((0, 0));
+        (a..b).filter_map(move |e| {
+            (self.edge_kinds.get(e)? == edge_kind::TRANSITION)
+                .then(|| self.edge_targets.get(e).map(|t| (e, t)))
+                .flatten()
+        })
+    }
+
+    /// Cost of edge `e` (an index from [`transitions`](Self::transitions)).
+    pub fn edge_cost(&self, e: usize) -> Option<f32> {
+        self.edge_costs.get(e)
+    }
+
     /// The edge `from -> to`, if any (binary search: targets are sorted per node).
     pub fn find_edge(&self, from: u32, to: u32) -> Option<EdgeRef> {
         let (mut lo, mut hi) = self.edge_range(from)?;
@@ -830,6 +846,25 @@ impl<'a> Blob<'a> {
         for p in out.iter_mut() {
             for (v, r) in p.iter_mut().zip(root) {
                 *v = r + rel.next()? as f32 * scale;
+            }
+        }
+        Some(())
+    }
+
+    /// Like [`pose`](Self::pose), but `x` and `z` relative to the root's (the height stays
+    /// global): what the floor-aligned distance needs, with smaller sums.
+    pub fn pose_on_root(&self, f: usize, out: &mut [[f32; 3]]) -> Option<()> {
+        let j = self.joints();
+        let root_y = self.root.get(f.checked_mul(3)?.checked_add(1)?)?;
+        let scale = self.header.pose_scale;
+        let dims = j.checked_mul(3)?;
+        let start = f.checked_mul(dims)?;
+        let rel = self.poses.slice(start, start.checked_add(dims)?)?;
+        let out = out.get_mut(..j)?;
+        for (p, r) in out.iter_mut().zip(rel.as_bytes().chunks_exact(6)) {
+            if let [x0, x1, y0, y1, z0, z1] = *r {
+                let v = |lo, hi| i16::from_le_bytes([lo, hi]) as f32 * scale;
+                *p = [v(x0, x1), root_y + v(y0, y1), v(z0, z1)];
             }
         }
         Some(())

@@ -17,7 +17,7 @@ use super::heap::{finite_cost, push_bounded, sort_ascending, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
 use super::spread::{self, Scratch};
 use crate::arena::{Arena, ArenaPlan};
-use crate::blob::{edge_kind, Blob, MAX_JOINTS};
+use crate::blob::{Blob, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::{align, Yaw};
 
@@ -238,10 +238,10 @@ pub fn search(
                     duration_weight,
                     ..
                 } => {
+                    let earliest = e
+                        .entry_frame
+                        .saturating_add(p.min_segment.min(seq_last.saturating_sub(e.entry_frame)));
                     for t in targets {
-                        let earliest = e.entry_frame.saturating_add(
-                            p.min_segment.min(seq_last.saturating_sub(e.entry_frame)),
-                        );
                         if t.seq != e.seq || t.frame < earliest {
                             continue;
                         }
@@ -303,13 +303,11 @@ pub fn search(
                 if nf > last_exit {
                     break;
                 }
-                for edge in blob.edges(n) {
-                    if edge.kind != edge_kind::TRANSITION {
-                        continue;
-                    }
-                    let played = e
-                        .frames_before
-                        .saturating_add(nf.saturating_sub(e.entry_frame));
+                let played = e
+                    .frames_before
+                    .saturating_add(nf.saturating_sub(e.entry_frame));
+                for (edge, target) in blob.transitions(n) {
+                    // The bounds first: they drop most children before anything else is read.
                     if let Goal::Reach {
                         dist,
                         min_frames_to,
@@ -317,17 +315,14 @@ pub fn search(
                         ..
                     } = goal
                     {
-                        let d = dist
-                            .get(edge.target as usize)
-                            .copied()
-                            .unwrap_or(UNREACHABLE);
+                        let d = dist.get(target as usize).copied().unwrap_or(UNREACHABLE);
                         let jumps = j.saturating_add(1).saturating_add(d as usize);
                         if d == UNREACHABLE || jumps > p.max_jumps as usize {
                             continue;
                         }
                         // Too late to finish in time even on the shortest way on.
                         let f = min_frames_to
-                            .get(edge.target as usize)
+                            .get(target as usize)
                             .copied()
                             .unwrap_or(NO_FRAMES);
                         if f == NO_FRAMES
@@ -336,19 +331,20 @@ pub fn search(
                             continue;
                         }
                     }
-                    let (Some(tseq), Some(tf)) = (
-                        blob.sequence_of_node(edge.target),
-                        blob.node_frame(edge.target),
+                    let (Some(tseq), Some(tf), Some(cost)) = (
+                        blob.node_sequence_index(target),
+                        blob.node_frame(target),
+                        blob.edge_cost(edge),
                     ) else {
                         continue;
                     };
                     let child = Entry {
                         entry_frame: tf,
-                        seq: tseq.index,
+                        seq: tseq,
                         frames_before: played,
                         parent: i as u32,
                         jump_from: nf,
-                        cost: finite_cost(e.cost + edge.cost),
+                        cost: finite_cost(e.cost + cost),
                     };
                     push_bounded(next, &mut next_len, child);
                 }
@@ -420,26 +416,53 @@ pub fn search(
         };
         shared > p.max_overlap
     };
-    let n_done = done_len.first().copied().unwrap_or(0);
-    sort_ascending(done, n_done);
+    let n_done = done_len.first().copied().unwrap_or(0).min(done.len());
+    let done = done.get_mut(..n_done).unwrap_or(&mut []);
+    // Usually the first few dozen cheapest fill all K slots: sort a growing prefix
+    // (selection, then a sort of just that part) rather than all `finished` paths.
     let mut written = 0usize;
-    for d in done.iter().take(n_done) {
-        if written >= out.len() {
-            break;
+    let mut sorted = 0usize;
+    let mut chunk = out.len().saturating_mul(8).max(64);
+    while written < out.len() && sorted < n_done {
+        let end = sorted.saturating_add(chunk).min(n_done);
+        let rest = done.get_mut(sorted..).unwrap_or(&mut []);
+        let take = end.saturating_sub(sorted);
+        if take < rest.len() {
+            // take >= 1 and take < rest.len(): the index is in range.
+            rest.select_nth_unstable_by(take.saturating_sub(1), cheaper);
         }
-        let Some(plan) = rebuild(entries, q, &level_len, d) else {
-            continue;
-        };
-        let dup = out.iter().take(written).any(|o| repeats(&plan, o));
-        if dup {
-            continue;
+        let part = rest.get_mut(..take).unwrap_or(&mut []);
+        part.sort_unstable_by(cheaper);
+        for d in part.iter() {
+            if written >= out.len() {
+                break;
+            }
+            let Some(plan) = rebuild(entries, q, &level_len, d) else {
+                continue;
+            };
+            let dup = out.iter().take(written).any(|o| repeats(&plan, o));
+            if dup {
+                continue;
+            }
+            if let Some(slot) = out.get_mut(written) {
+                *slot = plan;
+                written = written.saturating_add(1);
+            }
         }
-        if let Some(slot) = out.get_mut(written) {
-            *slot = plan;
-            written = written.saturating_add(1);
-        }
+        sorted = end;
+        chunk = chunk.saturating_mul(2);
     }
     Ok(written)
+}
+
+/// Cheapest first; ties broken by where the path ends in the beam, so the order (and the
+/// results) never depend on the sort's internals or the platform.
+fn cheaper(a: &Done, b: &Done) -> core::cmp::Ordering {
+    a.cost
+        .total_cmp(&b.cost)
+        .then(a.level.cmp(&b.level))
+        .then(a.index.cmp(&b.index))
+        .then(a.end_frame.cmp(&b.end_frame))
 }
 
 /// Adds `d` to heap `h` (of `cap` each) of `done`.

@@ -210,8 +210,11 @@ impl CompletionJob<'_, '_, '_> {
                 n_starts = n_starts.saturating_add(1);
             }
         }
+        // Both bounds are only read for a jump's target, after which at most J - 1 jumps
+        // remain: they need no more than J - 1 layers (or sweeps).
+        let after_jump = o.max_jumps.saturating_sub(1);
         let dist = arena.take::<u8>(blob.nodes())?;
-        jumps_to_targets(blob, targets, o.max_jumps, o.min_segment as u32, dist);
+        jumps_to_targets(blob, targets, after_jump, o.min_segment as u32, dist);
         let tol = o.speed_tolerance;
         let f = self.frames as f32;
         let max_frames = libm::floorf(f * (1.0 + tol)) as u32;
@@ -220,7 +223,7 @@ impl CompletionJob<'_, '_, '_> {
         frames_to_targets(
             blob,
             targets,
-            o.max_jumps,
+            after_jump,
             o.min_segment as u32,
             max_frames,
             min_frames_to,

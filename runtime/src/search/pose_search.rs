@@ -7,9 +7,9 @@
 //! place on the floor and its heading do not matter.
 
 use crate::arena::{Arena, ArenaPlan};
-use crate::blob::{hamming, Blob, Code, MAX_CODE_BITS, MAX_CODE_WORDS, MAX_JOINTS};
+use crate::blob::{hamming_words, Blob, Code, MAX_CODE_BITS, MAX_CODE_WORDS, MAX_JOINTS};
 use crate::error::Error;
-use crate::pose::{align, aligned_sq_sum};
+use crate::pose::{align, PreparedPose};
 
 /// Most clusters a hashed search may probe.
 pub const MAX_PROBES: usize = 16;
@@ -120,7 +120,7 @@ impl PoseSearchJob<'_, '_, '_> {
     pub fn arena_bytes(mode: SearchMode) -> usize {
         let mut p = ArenaPlan::default();
         if let SearchMode::Hashed { rerank, .. } = mode {
-            p.take::<Candidate>(rerank as usize);
+            p.take::<Candidate>((rerank as usize).saturating_mul(2));
         }
         p.bytes()
     }
@@ -216,13 +216,14 @@ fn rms(sq: f32, joints: usize) -> f32 {
 /// Exact search over every frame.
 pub(crate) fn exact(blob: &Blob, query: &[[f32; 3]], out: &mut [PoseMatch]) -> usize {
     let j = blob.joints();
+    let prepared = PreparedPose::new(query.get(..j).unwrap_or(query));
     let mut pose = [[0.0f32; 3]; MAX_JOINTS];
     let mut len = 0;
     for f in 0..blob.frames() {
-        if blob.pose(f, &mut pose).is_none() {
+        if blob.pose_on_root(f, &mut pose).is_none() {
             continue;
         }
-        let d = aligned_sq_sum(query, pose.get(..j).unwrap_or(&[]));
+        let d = prepared.sq_sum(pose.get(..j).unwrap_or(&[]));
         insert_top(
             out,
             &mut len,
@@ -270,6 +271,49 @@ fn code_in_cluster(blob: &Blob, query: &[[f32; 3]], c: usize, centre: &[[f32; 3]
     Some(code)
 }
 
+/// Cuts `buf[..len]` down to its `r` smallest Hamming distances, in place and in order:
+/// all below the cut-off distance and the earliest ties at it. Returns the new length and
+/// the cut-off when the cut dropped anything (only strictly closer members can then
+/// improve the set), else `MAX_CODE_BITS + 1`.
+fn keep_best(buf: &mut [Candidate], len: usize, r: usize) -> (usize, u32) {
+    let len = len.min(buf.len());
+    if len <= r {
+        return (len, u32::from(MAX_CODE_BITS).saturating_add(1));
+    }
+    let mut hist = [0usize; MAX_CODE_BITS as usize + 1];
+    for c in buf.iter().take(len) {
+        if let Some(slot) = hist.get_mut(c.hamming as usize) {
+            *slot = slot.saturating_add(1);
+        }
+    }
+    // The smallest distance `cut` with at least `r` members at or below it.
+    let (mut cut, mut below) = (0usize, 0usize);
+    for (h, count) in hist.iter().enumerate() {
+        if below.saturating_add(*count) >= r {
+            cut = h;
+            break;
+        }
+        below = below.saturating_add(*count);
+    }
+    let mut ties = r.saturating_sub(below);
+    let mut kept = 0usize;
+    for i in 0..len {
+        let Some(c) = buf.get(i).copied() else { break };
+        let h = c.hamming as usize;
+        let keep = h < cut || (h == cut && ties > 0);
+        if h == cut && keep {
+            ties = ties.saturating_sub(1);
+        }
+        if keep {
+            if let Some(slot) = buf.get_mut(kept) {
+                *slot = c;
+            }
+            kept = kept.saturating_add(1);
+        }
+    }
+    (kept, cut as u32)
+}
+
 /// Centres -> Hamming ranking -> exact re-rank.
 fn hashed(
     blob: &Blob,
@@ -282,6 +326,7 @@ fn hashed(
     let ix = blob.index().ok_or(Error::NoIndex)?;
     let j = blob.joints();
     let clusters = blob.header().clusters as usize;
+    let prepared = PreparedPose::new(query.get(..j).unwrap_or(query));
     let mut pose = [[0.0f32; 3]; MAX_JOINTS];
 
     // 1. The nearest `probes` centres (a tiny sorted list).
@@ -292,10 +337,10 @@ fn hashed(
     let mut n_near = 0;
     for c in 0..clusters {
         let Some(f) = ix.centres.get(c) else { continue };
-        if blob.pose(f as usize, &mut pose).is_none() {
+        if blob.pose_on_root(f as usize, &mut pose).is_none() {
             continue;
         }
-        let d = aligned_sq_sum(query, pose.get(..j).unwrap_or(&[]));
+        let d = prepared.sq_sum(pose.get(..j).unwrap_or(&[]));
         insert_top(
             near,
             &mut n_near,
@@ -306,12 +351,15 @@ fn hashed(
         );
     }
 
-    // 2. Hamming ranking: keep the `rerank` members with the smallest code distance.
-    // A histogram of distances (0..=MAX_CODE_BITS) finds the cut-off in two linear passes.
-    let cands = arena.take::<Candidate>(rerank as usize)?;
-    let mut hist = [0u32; MAX_CODE_BITS as usize + 1];
-    let mut codes: [Code; MAX_PROBES] = [[0; MAX_CODE_WORDS]; MAX_PROBES];
-    for (i, m) in near.iter().take(n_near).enumerate() {
+    // 2. Hamming ranking: keep the `rerank` members with the smallest code distance, in
+    // one pass. Members go into a buffer of twice that; when it fills, it is cut down to
+    // the `rerank` best (see `keep_best`) and only strictly closer members are taken on.
+    let words = ix.words;
+    let r = rerank as usize;
+    let buf = arena.take::<Candidate>(r.saturating_mul(2))?;
+    let mut n_buf = 0usize;
+    let mut admit_below = u32::from(MAX_CODE_BITS).saturating_add(1);
+    for m in near.iter().take(n_near) {
         let c = m.frame as usize;
         let centre = ix.centres.get(c).unwrap_or(0) as usize;
         if blob.pose(centre, &mut pose).is_none() {
@@ -319,62 +367,40 @@ fn hashed(
         }
         let q = code_in_cluster(blob, query, c, pose.get(..j).unwrap_or(&[]))
             .unwrap_or([0; MAX_CODE_WORDS]);
-        if let Some(slot) = codes.get_mut(i) {
-            *slot = q;
-        }
-        let (a, b) = (
-            ix.offsets.get(c).unwrap_or(0),
-            ix.offsets.get(c.saturating_add(1)).unwrap_or(0),
-        );
-        for code in ix.codes_in(a as usize, b as usize) {
-            let h = hamming(&code, &q) as usize;
-            if let Some(slot) = hist.get_mut(h) {
-                *slot = slot.saturating_add(1);
-            }
-        }
-    }
-    let mut cut = MAX_CODE_BITS as usize;
-    let mut acc = 0u32;
-    for (h, n) in hist.iter().enumerate() {
-        acc = acc.saturating_add(*n);
-        if acc as usize >= rerank as usize {
-            cut = h;
-            break;
-        }
-    }
-    let mut n_cand = 0usize;
-    for (i, m) in near.iter().take(n_near).enumerate() {
-        let c = m.frame as usize;
-        let q = codes.get(i).copied().unwrap_or([0; MAX_CODE_WORDS]);
         let (a, b) = (
             ix.offsets.get(c).unwrap_or(0) as usize,
             ix.offsets.get(c.saturating_add(1)).unwrap_or(0) as usize,
         );
         let members = ix.members.slice(a, b).map(|s| s.iter());
         for (code, frame) in ix.codes_in(a, b).zip(members.into_iter().flatten()) {
-            let h = hamming(&code, &q);
-            // Strictly closer than the cut-off always fits; ties fill what is left.
-            if (h as usize) <= cut {
-                if let Some(slot) = cands.get_mut(n_cand) {
-                    *slot = Candidate { frame, hamming: h };
-                    n_cand = n_cand.saturating_add(1);
-                } else if (h as usize) < cut {
-                    // Replace a tie at the cut-off with a strictly closer one.
-                    if let Some(slot) = cands.iter_mut().find(|s| s.hamming as usize == cut) {
-                        *slot = Candidate { frame, hamming: h };
-                    }
+            let h = hamming_words(&code, &q, words);
+            if h >= admit_below {
+                continue;
+            }
+            if n_buf >= buf.len() {
+                let (kept, cut) = keep_best(buf, n_buf, r);
+                n_buf = kept;
+                admit_below = cut;
+                if h >= admit_below {
+                    continue;
                 }
+            }
+            if let Some(slot) = buf.get_mut(n_buf) {
+                *slot = Candidate { frame, hamming: h };
+                n_buf = n_buf.saturating_add(1);
             }
         }
     }
+    let (n_cand, _) = keep_best(buf, n_buf, r);
+    let cands = buf.get(..n_cand).unwrap_or(&[]);
 
     // 3. Exact re-rank.
     let mut len = 0;
-    for c in cands.iter().take(n_cand) {
-        if blob.pose(c.frame as usize, &mut pose).is_none() {
+    for c in cands {
+        if blob.pose_on_root(c.frame as usize, &mut pose).is_none() {
             continue;
         }
-        let d = aligned_sq_sum(query, pose.get(..j).unwrap_or(&[]));
+        let d = prepared.sq_sum(pose.get(..j).unwrap_or(&[]));
         insert_top(
             out,
             &mut len,
@@ -385,4 +411,33 @@ fn hashed(
         );
     }
     Ok(len)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cands(h: &[u32]) -> [Candidate; 8] {
+        let mut c = [Candidate::default(); 8];
+        for (i, (slot, h)) in c.iter_mut().zip(h).enumerate() {
+            *slot = Candidate {
+                frame: i as u32,
+                hamming: *h,
+            };
+        }
+        c
+    }
+
+    #[test]
+    fn keep_best_keeps_the_closest_and_the_earliest_ties_in_order() {
+        let mut c = cands(&[5, 2, 3, 2, 7, 3, 1, 3]);
+        let (kept, cut) = keep_best(&mut c, 8, 4);
+        assert_eq!((kept, cut), (4, 3));
+        let frames: [u32; 4] = core::array::from_fn(|i| c[i].frame);
+        // 2, 2 and 1 are below the cut; of the three 3s the first (frame 2) fills the last slot.
+        assert_eq!(frames, [1, 2, 3, 6]);
+        // Nothing to drop: unchanged, and the cut-off admits every distance.
+        let mut c = cands(&[4, 4, 4]);
+        assert_eq!(keep_best(&mut c, 3, 4), (3, u32::from(MAX_CODE_BITS) + 1));
+    }
 }
