@@ -13,7 +13,7 @@
 //! `max_frames / stride + 2` nodes and their edges, plus `|T|` end checks per entry.
 
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
-use super::heap::{finite_cost, push_bounded, sort_ascending, Costed};
+use super::heap::{finite_cost, push_lazy, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
 use super::spread::{self, Scratch};
 use crate::arena::{Arena, ArenaPlan};
@@ -197,7 +197,7 @@ pub fn search(
     if let Some(l0) = entries.get_mut(..q) {
         let mut len = 0;
         for s in starts {
-            push_bounded(l0, &mut len, *s);
+            push_lazy(l0, &mut len, *s);
         }
         level_len[0] = len;
     }
@@ -346,7 +346,7 @@ pub fn search(
                         jump_from: nf,
                         cost: finite_cost(e.cost + cost),
                     };
-                    push_bounded(next, &mut next_len, child);
+                    push_lazy(next, &mut next_len, child);
                 }
                 // n <= last_node < u32::MAX here, unless the take ends on the last
                 // possible node: stop rather than wrap.
@@ -365,7 +365,9 @@ pub fn search(
         for (h, len) in done_len.iter().enumerate().take(heaps) {
             let from = h.saturating_mul(cap);
             if let Some(d) = done.get_mut(from..from.saturating_add(cap)) {
-                sort_ascending(d, *len);
+                if let Some(d) = d.get_mut(..*len) {
+                    d.sort_unstable_by(cheaper);
+                }
             }
         }
         let ids = heaps.saturating_mul(cap);
@@ -472,7 +474,7 @@ fn push_done(done: &mut [Done], done_len: &mut [usize], cap: usize, h: usize, d:
         done.get_mut(from..from.saturating_add(cap)),
         done_len.get_mut(h),
     ) {
-        push_bounded(heap, len, d);
+        push_lazy(heap, len, d);
     }
 }
 

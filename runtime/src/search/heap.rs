@@ -49,6 +49,29 @@ pub fn push_bounded<T: Costed>(heap: &mut [T], len: &mut usize, item: T) -> bool
     }
 }
 
+/// Like [`push_bounded`], for a caller that only needs the kept set, not heap order:
+/// items are appended while there is room (no sifting: the beam's children mostly arrive
+/// in rising cost, the worst case for a max-heap), and the slice is made a heap once, when
+/// it fills; from then on it is [`push_bounded`]. Keeps the same set as [`push_bounded`]
+/// up to which of equally cheap items survive.
+pub fn push_lazy<T: Costed>(heap: &mut [T], len: &mut usize, item: T) -> bool {
+    let cap = heap.len();
+    if *len >= cap {
+        return push_bounded(heap, len, item);
+    }
+    if let Some(slot) = heap.get_mut(*len) {
+        *slot = item;
+    }
+    *len = len.saturating_add(1);
+    if *len == cap {
+        // Heapify: sift down every parent, last first.
+        for i in (0..cap / 2).rev() {
+            sift_down(heap, i, cap);
+        }
+    }
+    true
+}
+
 fn sift_up<T: Costed>(heap: &mut [T], mut i: usize) {
     while i > 0 {
         let p = i.saturating_sub(1) / 2;
@@ -86,7 +109,8 @@ fn sift_down<T: Costed>(heap: &mut [T], mut i: usize, len: usize) {
 }
 
 /// Sorts the max-heap `heap[..len]` ascending by cost, in place (heapsort).
-pub fn sort_ascending<T: Costed>(heap: &mut [T], len: usize) {
+#[cfg(test)]
+fn sort_ascending<T: Costed>(heap: &mut [T], len: usize) {
     let mut end = len.min(heap.len());
     while end > 1 {
         end = end.saturating_sub(1);
@@ -105,6 +129,24 @@ mod tests {
         fn cost(&self) -> f32 {
             self.0
         }
+    }
+
+    #[test]
+    fn lazy_pushes_keep_the_same_cheapest_set() {
+        let mut heap = [C(0.0); 4];
+        let mut len = 0;
+        for v in [1.0, 2.0, 3.0, 4.0, 5.0, 0.5, 9.0, 0.25, 2.5] {
+            push_lazy(&mut heap, &mut len, C(v));
+        }
+        sort_ascending(&mut heap, len);
+        assert_eq!(heap, [C(0.25), C(0.5), C(1.0), C(2.0)]);
+        // Not full: everything kept, in arrival order.
+        let mut heap = [C(0.0); 4];
+        let mut len = 0;
+        for v in [3.0, 1.0] {
+            push_lazy(&mut heap, &mut len, C(v));
+        }
+        assert_eq!((len, heap[0], heap[1]), (2, C(3.0), C(1.0)));
     }
 
     #[test]
