@@ -86,25 +86,41 @@ fn sift_up<T: Costed>(heap: &mut [T], mut i: usize) {
     }
 }
 
-fn sift_down<T: Costed>(heap: &mut [T], mut i: usize, len: usize) {
+fn sift_down<T: Costed>(heap: &mut [T], i: usize, len: usize) {
+    // Moves the item at `i` down through a hole instead of swapping at every level.
+    let len = len.min(heap.len());
+    let Some(item) = heap.get(i).copied() else {
+        return;
+    };
+    let cost = item.cost();
+    let mut i = i;
     loop {
-        // Children of `i`; `i < len <= heap.len()`, so these cannot overflow in practice
-        // and a saturated index fails the `< len` tests below.
+        // `i < len <= heap.len()`, so these cannot overflow in practice and a saturated
+        // index fails the `< len` tests below.
         let l = i.saturating_mul(2).saturating_add(1);
+        if l >= len {
+            break;
+        }
         let r = l.saturating_add(1);
-        let mut big = i;
-        let cost = |k: usize| heap.get(k).map(|x| x.cost()).unwrap_or(f32::NEG_INFINITY);
-        if l < len && cost(l) > cost(big) {
-            big = l;
+        let (Some(lc), rc) = (heap.get(l).map(|x| x.cost()), heap.get(r).map(|x| x.cost())) else {
+            break;
+        };
+        let (big, big_cost) = match rc {
+            Some(rc) if r < len && rc > lc => (r, rc),
+            _ => (l, lc),
+        };
+        if big_cost <= cost {
+            break;
         }
-        if r < len && cost(r) > cost(big) {
-            big = r;
+        if let Some(child) = heap.get(big).copied() {
+            if let Some(slot) = heap.get_mut(i) {
+                *slot = child;
+            }
         }
-        if big == i {
-            return;
-        }
-        heap.swap(i, big);
         i = big;
+    }
+    if let Some(slot) = heap.get_mut(i) {
+        *slot = item;
     }
 }
 
