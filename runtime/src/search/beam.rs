@@ -13,7 +13,7 @@
 //! `max_frames / stride + 2` nodes and their edges, plus `|T|` end checks per entry.
 
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
-use super::heap::{finite_cost, push_lazy, Costed};
+use super::heap::{finite_cost, push_lazy, sort_by, visit_ascending_by, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
 use super::spread::{self, Scratch};
 use crate::arena::{Arena, ArenaPlan};
@@ -366,7 +366,7 @@ pub fn search(
             let from = h.saturating_mul(cap);
             if let Some(d) = done.get_mut(from..from.saturating_add(cap)) {
                 if let Some(d) = d.get_mut(..*len) {
-                    d.sort_unstable_by(cheaper);
+                    sort_by(d, cheaper);
                 }
             }
         }
@@ -420,40 +420,21 @@ pub fn search(
     };
     let n_done = done_len.first().copied().unwrap_or(0).min(done.len());
     let done = done.get_mut(..n_done).unwrap_or(&mut []);
-    // Usually the first few dozen cheapest fill all K slots: sort a growing prefix
-    // (selection, then a sort of just that part) rather than all `finished` paths.
+    // Usually the first few dozen cheapest fill all K slots: visit them cheapest first
+    // from a heap instead of sorting all `finished` paths.
     let mut written = 0usize;
-    let mut sorted = 0usize;
-    let mut chunk = out.len().saturating_mul(8).max(64);
-    while written < out.len() && sorted < n_done {
-        let end = sorted.saturating_add(chunk).min(n_done);
-        let rest = done.get_mut(sorted..).unwrap_or(&mut []);
-        let take = end.saturating_sub(sorted);
-        if take < rest.len() {
-            // take >= 1 and take < rest.len(): the index is in range.
-            rest.select_nth_unstable_by(take.saturating_sub(1), cheaper);
-        }
-        let part = rest.get_mut(..take).unwrap_or(&mut []);
-        part.sort_unstable_by(cheaper);
-        for d in part.iter() {
-            if written >= out.len() {
-                break;
-            }
-            let Some(plan) = rebuild(entries, q, &level_len, d) else {
-                continue;
-            };
+    visit_ascending_by(done, cheaper, |d| {
+        if let Some(plan) = rebuild(entries, q, &level_len, d) {
             let dup = out.iter().take(written).any(|o| repeats(&plan, o));
-            if dup {
-                continue;
-            }
-            if let Some(slot) = out.get_mut(written) {
-                *slot = plan;
-                written = written.saturating_add(1);
+            if !dup {
+                if let Some(slot) = out.get_mut(written) {
+                    *slot = plan;
+                    written = written.saturating_add(1);
+                }
             }
         }
-        sorted = end;
-        chunk = chunk.saturating_mul(2);
-    }
+        written < out.len()
+    });
     Ok(written)
 }
 

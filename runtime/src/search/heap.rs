@@ -87,12 +87,17 @@ fn sift_up<T: Costed>(heap: &mut [T], mut i: usize) {
 }
 
 fn sift_down<T: Costed>(heap: &mut [T], i: usize, len: usize) {
-    // Moves the item at `i` down through a hole instead of swapping at every level.
+    sift_down_by(heap, i, len, &|a: &T, b: &T| a.cost() > b.cost());
+}
+
+/// Moves the item at `i` down the heap `heap[..len]` ordered by `above` (`above(a, b)`: `a`
+/// belongs nearer the root than `b`), through a hole instead of a swap at every level.
+/// Ties between the children go left, and the item stops at the first child not above it.
+fn sift_down_by<T: Copy, F: Fn(&T, &T) -> bool>(heap: &mut [T], i: usize, len: usize, above: &F) {
     let len = len.min(heap.len());
     let Some(item) = heap.get(i).copied() else {
         return;
     };
-    let cost = item.cost();
     let mut i = i;
     loop {
         // `i < len <= heap.len()`, so these cannot overflow in practice and a saturated
@@ -102,25 +107,69 @@ fn sift_down<T: Costed>(heap: &mut [T], i: usize, len: usize) {
             break;
         }
         let r = l.saturating_add(1);
-        let (Some(lc), rc) = (heap.get(l).map(|x| x.cost()), heap.get(r).map(|x| x.cost())) else {
+        let Some(lc) = heap.get(l).copied() else {
             break;
         };
-        let (big, big_cost) = match rc {
-            Some(rc) if r < len && rc > lc => (r, rc),
+        let (big, child) = match heap.get(r).copied() {
+            Some(rc) if r < len && above(&rc, &lc) => (r, rc),
             _ => (l, lc),
         };
-        if big_cost <= cost {
+        if !above(&child, &item) {
             break;
         }
-        if let Some(child) = heap.get(big).copied() {
-            if let Some(slot) = heap.get_mut(i) {
-                *slot = child;
-            }
+        if let Some(slot) = heap.get_mut(i) {
+            *slot = child;
         }
         i = big;
     }
     if let Some(slot) = heap.get_mut(i) {
         *slot = item;
+    }
+}
+
+/// Makes `v` a heap ordered by `above` in O(n).
+fn heapify_by<T: Copy, F: Fn(&T, &T) -> bool>(v: &mut [T], above: &F) {
+    let n = v.len();
+    for i in (0..n / 2).rev() {
+        sift_down_by(v, i, n, above);
+    }
+}
+
+/// Sorts `v` ascending by `cmp` in place (heapsort: O(n log n), no allocation, and a few
+/// hundred bytes of code where `core`'s sorts would add kilobytes to the WASM module).
+/// With a total order `cmp` the result does not depend on the algorithm.
+pub fn sort_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering>(v: &mut [T], cmp: F) {
+    let above = |a: &T, b: &T| cmp(a, b) == core::cmp::Ordering::Greater;
+    heapify_by(v, &above);
+    let mut end = v.len();
+    while end > 1 {
+        end = end.saturating_sub(1);
+        v.swap(0, end);
+        sift_down_by(v, 0, end, &above);
+    }
+}
+
+/// Visits the items of `v` smallest first by `cmp` until `visit` returns false: a heap is
+/// built in O(n) and each visited item costs O(log n), so taking the first few of many is
+/// cheap. `v` is left in heap order, its visited items at the end.
+pub fn visit_ascending_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering>(
+    v: &mut [T],
+    cmp: F,
+    mut visit: impl FnMut(&T) -> bool,
+) {
+    let below = |a: &T, b: &T| cmp(a, b) == core::cmp::Ordering::Less;
+    heapify_by(v, &below);
+    let mut end = v.len();
+    while end > 0 {
+        let Some(first) = v.first().copied() else {
+            return;
+        };
+        if !visit(&first) {
+            return;
+        }
+        end = end.saturating_sub(1);
+        v.swap(0, end);
+        sift_down_by(v, 0, end, &below);
     }
 }
 
@@ -163,6 +212,22 @@ mod tests {
             push_lazy(&mut heap, &mut len, C(v));
         }
         assert_eq!((len, heap[0], heap[1]), (2, C(3.0), C(1.0)));
+    }
+
+    #[test]
+    fn sorts_and_visits_in_order() {
+        let mut v = [5.0, 1.0, 9.0, 3.0, 7.0, 0.5, 2.0, 8.0].map(C);
+        let cmp = |a: &C, b: &C| a.0.total_cmp(&b.0);
+        let mut seen = [C(0.0); 3];
+        let mut n = 0;
+        visit_ascending_by(&mut v, cmp, |c| {
+            seen[n] = *c;
+            n += 1;
+            n < 3
+        });
+        assert_eq!(seen, [C(0.5), C(1.0), C(2.0)]);
+        sort_by(&mut v, cmp);
+        assert_eq!(v, [0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 8.0, 9.0].map(C));
     }
 
     #[test]
