@@ -107,7 +107,7 @@ impl fmt::Display for BlobError {
             BlobError::HeaderDecode => write!(f, "header does not decode"),
             BlobError::Schema { found, expected } => write!(
                 f,
-                "blob schema {found:08x}, this runtime reads schema {expected:08x}"
+                "blob schema {found:08x}, this runtime reads schema {expected:08x} (written by another version of mograph: rebuild it with this one)"
             ),
             BlobError::SectionBounds { kind } => {
                 write!(f, "section {} runs past the end of the blob", kind.name())

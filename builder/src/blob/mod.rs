@@ -3,5 +3,5 @@
 mod write;
 
 pub use write::{
-    quantize_poses, tiny_example, BlobContents, BlobWriter, IndexContents, SourceRotations,
+    leg_chains, quantize_poses, tiny_example, BlobContents, BlobWriter, IndexContents, SourceRotations,
 };

@@ -295,6 +295,47 @@ impl SourceRotations {
     }
 }
 
+/// The leg chains foot locking needs, from the skeleton: every joint named `...Foot` or
+/// `...Ankle` (any case) whose parent and grandparent exist is an ankle, its parent the
+/// knee and its grandparent the hip (on the canonical skeleton: `RightUpLeg -> RightLeg ->
+/// RightFoot` and the left one). The rest height is the 5th percentile of the ankle's
+/// height over every frame (as `mograph eval` takes the floor for foot skating).
+pub fn leg_chains(
+    joint_names: &[String],
+    parents: &[Option<usize>],
+    positions: &[[f32; 3]],
+) -> Vec<mograph_runtime::blob::LegChain> {
+    let joints = joint_names.len();
+    let mut legs = Vec::new();
+    if joints == 0 || positions.len() < joints {
+        return legs;
+    }
+    for (a, name) in joint_names.iter().enumerate() {
+        let n = name.to_ascii_lowercase();
+        if !(n.ends_with("foot") || n.ends_with("ankle")) {
+            continue;
+        }
+        let Some(k) = parents.get(a).copied().flatten() else {
+            continue;
+        };
+        let Some(h) = parents.get(k).copied().flatten() else {
+            continue;
+        };
+        let mut y: Vec<f32> = positions.chunks_exact(joints).map(|p| p[a][1]).collect();
+        y.sort_by(|p, q| p.total_cmp(q));
+        let rest_height = y[y.len() / 20];
+        if legs.len() < mograph_runtime::blob::MAX_LEGS && rest_height.is_finite() {
+            legs.push(mograph_runtime::blob::LegChain {
+                hip: h as u16,
+                knee: k as u16,
+                ankle: a as u16,
+                rest_height,
+            });
+        }
+    }
+    legs
+}
+
 impl BlobContents<'_> {
     /// Encodes the blob.
     pub fn encode(&self) -> anyhow::Result<Vec<u8>> {
@@ -374,6 +415,13 @@ impl BlobContents<'_> {
             );
             w.section(K::ROTATIONS, r.rotations_section());
             w.section(K::SOURCE_SKELETON, r.skeleton_section());
+        }
+        let legs = leg_chains(self.joint_names, self.parents, self.positions);
+        if !legs.is_empty() {
+            w.section(
+                K::LEG_CHAINS,
+                legs.iter().flat_map(|l| l.to_bytes()).collect(),
+            );
         }
         let (clusters, code_bits) = match self.index {
             Some(ix) => {

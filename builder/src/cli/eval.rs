@@ -88,6 +88,10 @@ pub struct EvalArgs {
     /// pose-search: `qps-map`.
     #[arg(long, value_name = "PREFIX")]
     pub plots: Option<PathBuf>,
+    /// Completion: restore the graph's results without foot locking (the before/after
+    /// comparison of issue 6).
+    #[arg(long)]
+    pub no_foot_lock: bool,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
@@ -272,6 +276,10 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     pairs: a.pairs,
                     long_jumps: 15,
                     foot_height: 0.025,
+                    restore: mograph_runtime::restore::RestoreOptions {
+                        foot_lock: !a.no_foot_lock,
+                        ..Default::default()
+                    },
                 },
                 net.as_deref(),
             )

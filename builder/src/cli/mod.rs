@@ -26,9 +26,10 @@ pub enum TransitionArg {
 }
 
 impl TransitionArg {
-    /// Restore options with this transition.
-    pub fn restore_options(self) -> RestoreOptions {
+    /// Restore options with this transition, foot locking on unless `no_foot_lock`.
+    pub fn restore_options(self, no_foot_lock: bool) -> RestoreOptions {
         RestoreOptions {
+            foot_lock: !no_foot_lock,
             transition: match self {
                 TransitionArg::Auto => Transition::Auto,
                 TransitionArg::Network => Transition::Network,

@@ -37,6 +37,10 @@ pub struct PredictArgs {
     /// How jumps are bridged.
     #[arg(long, value_enum, default_value_t = TransitionArg::Auto)]
     pub transition: TransitionArg,
+    /// Leave feet as restored: no foot-contact locking (on by default when the graph has
+    /// leg chains).
+    #[arg(long)]
+    pub no_foot_lock: bool,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -70,7 +74,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         horizon,
         a.k,
         options,
-        a.transition.restore_options(),
+        a.transition.restore_options(a.no_foot_lock),
         last_rot.as_deref(),
     )?;
     anyhow::ensure!(

@@ -11,6 +11,7 @@ use super::{cell, spread, window_starts, EvalData, Lcg, Report};
 use crate::query;
 use anyhow::{anyhow, ensure};
 use mograph_runtime::pose::pose_distance;
+use mograph_runtime::restore::RestoreOptions;
 use mograph_runtime::search::CompletionOptions;
 use mograph_runtime::transition::{Facing, TransitionNet};
 use mograph_runtime::Arena;
@@ -35,6 +36,8 @@ pub struct CompletionProtocol {
     pub long_jumps: u8,
     /// Foot height threshold (metres above the foot's rest height).
     pub foot_height: f32,
+    /// Restore options of the graph's results (foot locking on or off, etc.).
+    pub restore: RestoreOptions,
 }
 
 const ROOT: usize = 0;
@@ -160,7 +163,7 @@ pub fn evaluate(
                     (n + 2) as u32,
                     1,
                     options,
-                    Default::default(),
+                    p.restore,
                 )?;
                 let ok = !found.is_empty();
                 let g = if ok {
@@ -296,7 +299,7 @@ pub fn evaluate(
                 let pos = &data.test.positions;
                 let (a, b) = (&pos[s * j..(s + 1) * j], &pos[e * j..(e + 1) * j]);
                 let found =
-                    query::complete(&blob, a, b, len as u32, 1, long_opts, Default::default())?;
+                    query::complete(&blob, a, b, len as u32, 1, long_opts, p.restore)?;
                 bar.inc(1);
                 let Some(g) = found.first() else {
                     return Ok(None);
@@ -400,13 +403,19 @@ pub fn evaluate(
         }
     }
     md += &format!(
-        "\nBaselines are scored on the pairs the graph found. Held-out mocap reference: foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s². Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps.\n",
-        mocap_skate, mocap_jerk, mocap_acc, p.foot_height, p.long_jumps
+        "\nBaselines are scored on the pairs the graph found. Held-out mocap reference: foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s². Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}.\n",
+        mocap_skate,
+        mocap_jerk,
+        mocap_acc,
+        p.foot_height,
+        p.long_jumps,
+        if p.restore.foot_lock { "on" } else { "off" }
     );
     report.note("gap_windows", gap_notes.join("; "));
     report.note("fps", fps);
     report.note("seed_frames", p.seed);
     report.note("foot_height", p.foot_height);
+    report.note("foot_lock", p.restore.foot_lock);
     report.note("transition_network", net.is_some());
     report.markdown = md;
     Ok(report)

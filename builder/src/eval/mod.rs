@@ -414,6 +414,7 @@ mod tests {
                 pairs: 4,
                 long_jumps: 6,
                 foot_height: 0.025,
+                restore: Default::default(),
             },
             None,
         )

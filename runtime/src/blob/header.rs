@@ -59,6 +59,9 @@ impl SectionKind {
     /// What the builder measured of the transition network on its validation takes
     /// (`f32`, see [`TransitionReport`](super::TransitionReport)); for `inspect` only.
     pub const TRANSITION_REPORT: Self = Self(23);
+    /// Per leg: hip, knee and ankle joints and the ankle's rest height, for foot locking
+    /// (layout in [`legs`](super::legs)).
+    pub const LEG_CHAINS: Self = Self(24);
 
     /// A short name for messages.
     pub fn name(self) -> &'static str {
@@ -86,6 +89,7 @@ impl SectionKind {
             21 => "source_skeleton",
             22 => "node_seq",
             23 => "transition_report",
+            24 => "leg_chains",
             _ => "unknown",
         }
     }

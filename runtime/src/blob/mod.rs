@@ -15,12 +15,14 @@
 
 mod header;
 mod le;
+pub mod legs;
 pub mod rotations;
 mod validate;
 mod view;
 
 pub use header::{ArenaHint, Header, Section, SectionKind, MAX_SECTIONS};
 pub use le::{LeScalar, LeSlice};
+pub use legs::{LegChain, Legs, MAX_LEGS};
 pub use rotations::{RotationsView, SourceSkeleton};
 pub use view::{
     nodes_for, Blob, EdgeRef, IndexView, SequenceRef, StrTab, TransitionReport, MAX_JOINTS,
@@ -45,7 +47,8 @@ sequences:u32x4(first_frame,frames,first_node,nodes);root:f32x3;poses:i16x3(root
 node_frames:u32;node_seq:u32;edge_offsets:u32;edge_targets:u32;edge_costs:f32;edge_kinds:u8;penalty_curve:f32;\
 cluster_centres:u32;cluster_offsets:u32;cluster_members:u32;cluster_codes:u64xW(W=ceil(code_bits/64),low-word-first);itq_mean:f32;itq_proj:f32;\
 transition_net:mgtn1;transition_report:f32x5(windows,linear,float,int8,train_seconds);\
-rotations?:f32x3(root)+smallest3_u48(local);source_skeleton?:u32x6+24B/joint+f32x3/joint/extra_offset_set+u16x2/canonical+u16/animated+u16/take+strtab";
+rotations?:f32x3(root)+smallest3_u48(local);source_skeleton?:u32x6+24B/joint+f32x3/joint/extra_offset_set+u16x2/canonical+u16/animated+u16/take+strtab;\
+leg_chains?:u16x4(hip,knee,ankle,0)+f32(rest_height)";
 
 /// FNV-1a of [`SCHEMA`], computed at compile time.
 pub const SCHEMA_HASH: u32 = fnv1a(SCHEMA.as_bytes());

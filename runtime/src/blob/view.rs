@@ -4,6 +4,7 @@ use super::{
     code_mask, code_words, edge_kind,
     header::{Header, SectionKind as K},
     le::{LeScalar, LeSlice},
+    legs::Legs,
     rotations::RotationsView,
     validate::{read_header, required, section},
     Code, MAX_CODE_BITS, MAX_CODE_WORDS, NO_PARENT,
@@ -184,6 +185,7 @@ pub struct Blob<'a> {
     index: Option<IndexView<'a>>,
     transition_net: Option<TransitionNet<'a>>,
     rotations: Option<RotationsView<'a>>,
+    legs: Legs,
     bytes: &'a [u8],
 }
 
@@ -315,6 +317,7 @@ impl<'a> Blob<'a> {
             index: None,
             transition_net: None,
             rotations: RotationsView::open(bytes, h)?,
+            legs: Legs::default(),
             header: header.clone(),
             bytes,
         };
@@ -325,6 +328,9 @@ impl<'a> Blob<'a> {
         blob.check_root()?;
         blob.index = blob.open_index()?;
         blob.transition_net = blob.open_transition_net()?;
+        if let Some(l) = section(bytes, &blob.header, K::LEG_CHAINS) {
+            blob.legs = Legs::parse(l, joints as usize, |j| blob.parents.get(j))?;
+        }
         Ok(blob)
     }
 
@@ -635,6 +641,11 @@ impl<'a> Blob<'a> {
     /// Always false for a validated blob (it has at least a header).
     pub fn is_empty(&self) -> bool {
         self.bytes.is_empty()
+    }
+
+    /// The leg chains foot locking uses (empty when the blob has none).
+    pub fn legs(&self) -> &Legs {
+        &self.legs
     }
 
     /// Joints per pose.

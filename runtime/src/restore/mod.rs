@@ -18,6 +18,9 @@
 //!    first and last `blend` frames. Without an end pose (prediction) the start offset's
 //!    part relative to the root is instead kept for the whole motion, turned with its
 //!    heading: the observed pose's own way of standing carries on.
+//! 7. Foot locking ([`feet`]): feet that are down and slow are held at one horizontal
+//!    position through each contact, the correction blended in and out, legs fixed by
+//!    two-bone IK (on by default; [`RestoreOptions::foot_lock`], needs the blob's leg chains).
 
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, MAX_JOINTS};
@@ -27,6 +30,7 @@ use crate::search::plan::PathPlan;
 use crate::search::pose_search::check_pose;
 use crate::transition::TransitionNet;
 
+pub(crate) mod feet;
 pub(crate) mod segments;
 use segments::{smoothstep, SegmentWalk};
 
@@ -53,6 +57,21 @@ pub struct RestoreOptions {
     pub smooth_radius: u16,
     /// How jumps are bridged.
     pub transition: Transition,
+    /// Foot-contact clean-up: hold planted feet still and fix the legs by two-bone IK
+    /// (step 7 above; `runtime/src/restore/feet.rs`). Needs the blob's leg chains; a blob without them
+    /// locks nothing.
+    pub foot_lock: bool,
+    /// A foot is down while its ankle is less than this many metres above the leg's rest
+    /// height (the blob's, the 5th percentile of the ankle's height in the database).
+    pub contact_height: f32,
+    /// A down foot is planted while its ankle moves slower than this (m/s, horizontal);
+    /// a contact is a run of down frames with a planted frame in it.
+    pub contact_speed: f32,
+    /// Frames over which a lock's correction blends in before a contact and out after it.
+    pub lock_blend: u16,
+    /// A contact whose lock would move the ankle more than this (metres, horizontal) from
+    /// where it was animated is left as animated (a deliberate slide or pivot).
+    pub lock_radius: f32,
 }
 
 impl Default for RestoreOptions {
@@ -62,6 +81,23 @@ impl Default for RestoreOptions {
             smooth_sigma: 2.0,
             smooth_radius: 5,
             transition: Transition::Auto,
+            foot_lock: true,
+            contact_height: 0.02,
+            contact_speed: 0.5,
+            lock_blend: 5,
+            lock_radius: 0.2,
+        }
+    }
+}
+
+impl RestoreOptions {
+    fn lock_params(&self, fps: f32) -> feet::LockParams {
+        feet::LockParams {
+            height: self.contact_height,
+            speed: self.contact_speed,
+            blend: self.lock_blend as usize,
+            radius: self.lock_radius,
+            fps,
         }
     }
 }
@@ -154,6 +190,13 @@ impl RestoreJob<'_, '_, '_> {
         {
             return Err(Error::BadOption {
                 what: "smoothing sigma >= 0, radius <= 16",
+            });
+        }
+        let o = &self.options;
+        let nonneg = |v: f32| v.is_finite() && v >= 0.0;
+        if !(nonneg(o.contact_height) && nonneg(o.contact_speed) && nonneg(o.lock_radius)) {
+            return Err(Error::BadOption {
+                what: "contact height, contact speed and lock radius finite and >= 0",
             });
         }
         if self.options.transition == Transition::Network && self.blob.transition_net().is_none() {
@@ -377,6 +420,12 @@ impl RestoreJob<'_, '_, '_> {
                 lerp_lengths(i as f32 / last as f32, &mut lengths);
                 set_bone_lengths(blob, frame, &lengths);
             }
+        }
+
+        // 7: foot locking, with the retiming buffer (no longer needed) as scratch.
+        if self.options.foot_lock {
+            let p = self.options.lock_params(blob.fps());
+            feet::lock_feet(blob, out, j, frames, &p, tmp);
         }
         Ok(())
     }

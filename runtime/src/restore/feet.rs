@@ -1,0 +1,550 @@
+//! Foot-contact clean-up: lock planted feet in place and fix the legs by two-bone IK.
+//!
+//! Runs last in the position restore, on the finished frames, one leg at a time (the legs
+//! come from the blob's `leg_chains` section; a blob without it locks nothing):
+//!
+//! 1. **Contacts.** A frame's foot is *down* when its ankle is less than
+//!    [`contact_height`](super::RestoreOptions::contact_height) above the leg's rest height,
+//!    and *planted* when it is down and its horizontal speed (central difference) is below
+//!    [`contact_speed`](super::RestoreOptions::contact_speed). A run of planted frames is a
+//!    contact's core; the contact grows from it over the neighbouring down frames while the
+//!    ankle stays within [`lock_radius`](super::RestoreOptions::lock_radius) of the core's
+//!    mean position: a foot that touches down and comes to rest is held from touch-down to
+//!    lift-off, including the frames in which it still slides in or rolls off (the clip is
+//!    known in full, so this is found offline), and a foot that shuffles on along the floor
+//!    is held step by step. Contacts keep at least one frame between them.
+//! 2. **Lock position.** The ankle keeps one horizontal position for the whole contact: the
+//!    mean of its core; a contact that holds the first (last) frame keeps the first (last)
+//!    frame's position instead, so the exact start and end poses stay exact. Its height
+//!    stays as animated. A core that itself slides farther than the radius (a deliberate
+//!    slide, a pivot) is left alone, as engines unlock a foot that strays.
+//! 3. **Blend.** The correction (lock position minus animated ankle) fades to zero over
+//!    [`lock_blend`](super::RestoreOptions::lock_blend) frames before and after each
+//!    contact (smoothstep), and crossfades from one contact's to the next where they are
+//!    closer than that; it is zero on the first and last frame.
+//! 4. **IK.** Hip fixed, the knee is solved analytically in the plane through the hip, the
+//!    ankle target and the animated knee (the leg's own bend), both bone lengths kept
+//!    exactly; a target out of reach gets the leg straightened towards it. Joints below
+//!    the ankle (its descendants: toes, if any) move rigidly with it.
+//!
+//! The scratch (one `[f32; 3]` per frame) is the restore's retiming buffer, which is no
+//! longer needed at this point, so foot locking adds nothing to
+//! [`RestoreJob::arena_bytes`](super::RestoreJob::arena_bytes).
+//!
+//! The rotation restore ([`crate::rotations`]) is **not** foot-locked: its joint rotations
+//! follow the database clips as restored, without this correction.
+
+use super::{at, segments::smoothstep};
+use crate::blob::{Blob, LegChain, MAX_JOINTS};
+
+/// Contact rule and blend, from [`RestoreOptions`](super::RestoreOptions).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LockParams {
+    /// Metres above the rest height below which a foot is down.
+    pub height: f32,
+    /// Horizontal speed (m/s) below which a down foot is planted.
+    pub speed: f32,
+    /// Blend frames around each contact.
+    pub blend: usize,
+    /// Largest horizontal correction (metres) a contact may need to be locked.
+    pub radius: f32,
+    /// Frames per second of the frames.
+    pub fps: f32,
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn add(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn scale(a: [f32; 3], s: f32) -> [f32; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn norm(a: [f32; 3]) -> f32 {
+    libm::sqrtf(dot(a, a))
+}
+fn finite(a: [f32; 3]) -> bool {
+    a.iter().all(|v| v.is_finite())
+}
+
+/// Analytic two-bone IK: the hip stays, the knee and ankle move so that the ankle meets
+/// `target` with both bone lengths (hip-knee, knee-ankle, as given) kept; the knee bends in
+/// the plane through the hip, the target and the given knee. A target beyond reach (or
+/// closer than the bones can fold) gets the nearest reachable point on the line from the
+/// hip towards it. Returns `(knee, ankle)`, or the given ones when the chain is degenerate
+/// (zero-length bones or a target on the hip) or anything is not finite.
+pub(crate) fn two_bone_ik(
+    hip: [f32; 3],
+    knee: [f32; 3],
+    ankle: [f32; 3],
+    target: [f32; 3],
+) -> ([f32; 3], [f32; 3]) {
+    let unchanged = (knee, ankle);
+    let l1 = norm(sub(knee, hip));
+    let l2 = norm(sub(ankle, knee));
+    let d = sub(target, hip);
+    let dist = norm(d);
+    if !(l1 > 1e-6 && l2 > 1e-6 && dist > 1e-6 && dist.is_finite()) {
+        return unchanged;
+    }
+    let dir = scale(d, 1.0 / dist);
+    let reach = dist.clamp(libm::fabsf(l1 - l2), l1 + l2);
+    if reach < 1e-6 {
+        return unchanged;
+    }
+    // Distance from the hip along `dir` to the knee's foot point, and the knee's height
+    // above that line; a <= l1 whenever |l1 - l2| <= reach <= l1 + l2.
+    let a = (l1 * l1 - l2 * l2 + reach * reach) / (2.0 * reach);
+    let h = libm::sqrtf((l1 * l1 - a * a).max(0.0));
+    // The bend direction: the given knee's offset from the hip-target line.
+    let v = sub(knee, hip);
+    let mut pole = sub(v, scale(dir, dot(v, dir)));
+    if norm(pole) < 1e-6 {
+        // A straight leg pointing at the target: any perpendicular will do; take the
+        // world axis least aligned with the leg.
+        let ax = [libm::fabsf(dir[0]), libm::fabsf(dir[1]), libm::fabsf(dir[2])];
+        let axis = if ax[0] <= ax[1] && ax[0] <= ax[2] {
+            [1.0, 0.0, 0.0]
+        } else if ax[1] <= ax[2] {
+            [0.0, 1.0, 0.0]
+        } else {
+            [0.0, 0.0, 1.0]
+        };
+        pole = sub(axis, scale(dir, dot(axis, dir)));
+    }
+    let pn = norm(pole);
+    if pn < 1e-9 {
+        return unchanged;
+    }
+    let pole = scale(pole, 1.0 / pn);
+    let new_knee = add(add(hip, scale(dir, a)), scale(pole, h));
+    let new_ankle = add(hip, scale(dir, reach));
+    if finite(new_knee) && finite(new_ankle) {
+        (new_knee, new_ankle)
+    } else {
+        unchanged
+    }
+}
+
+/// Locks every leg of `blob` in `out` (`frames` frames of `j` joints), using `scratch`
+/// (at least `frames` entries).
+pub(crate) fn lock_feet(
+    blob: &Blob,
+    out: &mut [[f32; 3]],
+    j: usize,
+    frames: usize,
+    p: &LockParams,
+    scratch: &mut [[f32; 3]],
+) {
+    for leg in blob.legs().iter() {
+        let mut below = [false; MAX_JOINTS];
+        let a = leg.ankle as usize;
+        if let Some(b) = below.get_mut(a) {
+            *b = true;
+        }
+        // Parents precede children, so one forward pass marks every descendant.
+        for q in a.saturating_add(1)..j {
+            let under = blob
+                .parent(q)
+                .and_then(|p| below.get(p).copied())
+                .unwrap_or(false);
+            if let Some(b) = below.get_mut(q) {
+                *b = under;
+            }
+        }
+        if let Some(b) = below.get_mut(a) {
+            *b = false;
+        }
+        lock_leg(out, j, frames, &leg, &below, p, scratch);
+    }
+}
+
+/// Locks one leg. `below[q]` marks the joints that move rigidly with the ankle;
+/// `corr` is scratch of at least `frames` entries (horizontal correction x, z and an
+/// in-contact flag per frame).
+pub(crate) fn lock_leg(
+    out: &mut [[f32; 3]],
+    j: usize,
+    frames: usize,
+    leg: &LegChain,
+    below: &[bool],
+    p: &LockParams,
+    corr: &mut [[f32; 3]],
+) {
+    let (hip, knee, ankle) = (leg.hip as usize, leg.knee as usize, leg.ankle as usize);
+    if frames < 3 || hip >= j || knee >= j || ankle >= j {
+        return;
+    }
+    let Some(corr) = corr.get_mut(..frames) else {
+        return;
+    };
+    for c in corr.iter_mut() {
+        *c = [0.0; 3];
+    }
+    let last = frames.saturating_sub(1);
+    let blend = p.blend.max(1);
+    let pos = |out: &[[f32; 3]], t: usize| out.get(at(t, j, ankle)).copied();
+    let down = |out: &[[f32; 3]], t: usize| {
+        pos(out, t).is_some_and(|a| a[1] - leg.rest_height < p.height)
+    };
+    let speed = |out: &[[f32; 3]], t: usize| {
+        let (lo, hi) = (t.saturating_sub(1), t.saturating_add(1).min(last));
+        match (pos(out, lo), pos(out, hi)) {
+            (Some(a), Some(b)) if hi > lo => {
+                let d = sub(b, a);
+                libm::sqrtf(d[0] * d[0] + d[2] * d[2]) * p.fps / (hi.saturating_sub(lo)) as f32
+            }
+            _ => f32::INFINITY,
+        }
+    };
+
+    // 1 + 2: contacts and their corrections (flag 1 in corr[t][2]).
+    let planted = |out: &[[f32; 3]], t: usize| down(out, t) && speed(out, t) < p.speed;
+    let (Some(first), Some(end)) = (pos(out, 0), pos(out, last)) else {
+        return;
+    };
+    let mut t = 0usize;
+    // Contacts keep at least one free frame between them.
+    let mut free_from = 0usize;
+    while t < frames {
+        if !planted(out, t) {
+            t = t.saturating_add(1);
+            continue;
+        }
+        // The core: a run of planted frames; its mean is where the foot stands.
+        let c0 = t;
+        let (mut sum, mut n) = ([0.0f32; 3], 0u32);
+        while t < frames && planted(out, t) {
+            if let Some(a) = pos(out, t) {
+                sum = add(sum, a);
+                n = n.saturating_add(1);
+            }
+            t = t.saturating_add(1);
+        }
+        let c1 = t.saturating_sub(1);
+        if n == 0 {
+            continue;
+        }
+        let mean = scale(sum, 1.0 / n as f32);
+        let near = |out: &[[f32; 3]], u: usize, l: [f32; 3]| {
+            pos(out, u).is_some_and(|a| {
+                let (dx, dz) = (a[0] - l[0], a[2] - l[2]);
+                libm::sqrtf(dx * dx + dz * dz) <= p.radius
+            })
+        };
+        // Grow over the down frames around the core that stay near the plant: the
+        // touch-down slide before it and the roll-off after it (absorbing later cores
+        // that are near too).
+        let mut s = c0.max(free_from);
+        while s > free_from && down(out, s.saturating_sub(1)) && near(out, s.saturating_sub(1), mean)
+        {
+            s = s.saturating_sub(1);
+        }
+        let mut e = c1;
+        while e < last && down(out, e.saturating_add(1)) && near(out, e.saturating_add(1), mean) {
+            e = e.saturating_add(1);
+        }
+        t = e.saturating_add(1);
+        if s > e {
+            continue;
+        }
+        let lock_at = |u: usize| -> [f32; 3] {
+            match (s == 0, e == last) {
+                // Held over the whole motion: drift from the first frame's position to
+                // the last's, so both ends stay exact.
+                (true, true) => {
+                    let w = smoothstep(u as f32 / last as f32);
+                    add(first, scale(sub(end, first), w))
+                }
+                (true, false) => first,
+                (false, true) => end,
+                (false, false) => mean,
+            }
+        };
+        // A core that slides past the radius (or an end the lock cannot hold) is a
+        // deliberate slide: left as animated.
+        if (s..=e).any(|u| !near(out, u, lock_at(u))) {
+            continue;
+        }
+        for u in s..=e {
+            if let (Some(a), Some(c)) = (pos(out, u), corr.get_mut(u)) {
+                let l = lock_at(u);
+                *c = [l[0] - a[0], l[2] - a[2], 1.0];
+            }
+        }
+        free_from = e.saturating_add(2);
+    }
+
+    // 3: blend between contacts (and to zero at the ends).
+    let mut t = 0usize;
+    while t < frames {
+        if corr.get(t).is_some_and(|c| c[2] != 0.0) {
+            t = t.saturating_add(1);
+            continue;
+        }
+        let g0 = t;
+        while t < frames && corr.get(t).is_some_and(|c| c[2] == 0.0) {
+            t = t.saturating_add(1);
+        }
+        // Gap g0..t; contacts (if any) end at g0 - 1 and start at t.
+        let left = g0.checked_sub(1).and_then(|i| corr.get(i)).copied();
+        let right = corr.get(t).copied();
+        for u in g0..t {
+            let from_left = u.saturating_sub(g0) as f32 + 1.0;
+            let to_right = t.saturating_sub(u) as f32;
+            let c = match (left, right) {
+                (Some(l), Some(r)) => {
+                    let span = t.saturating_sub(g0) as f32 + 1.0;
+                    if span < 2.0 * blend as f32 {
+                        let w = smoothstep(from_left / span);
+                        [l[0] + (r[0] - l[0]) * w, l[1] + (r[1] - l[1]) * w]
+                    } else {
+                        let wl = 1.0 - smoothstep(from_left / blend as f32);
+                        let wr = 1.0 - smoothstep(to_right / blend as f32);
+                        [l[0] * wl + r[0] * wr, l[1] * wl + r[1] * wr]
+                    }
+                }
+                (Some(l), None) => {
+                    // Reaches zero by the last frame.
+                    let b = blend.min(last.saturating_sub(g0).saturating_add(1)).max(1);
+                    let w = 1.0 - smoothstep(from_left / b as f32);
+                    [l[0] * w, l[1] * w]
+                }
+                (None, Some(r)) => {
+                    // Starts from zero on the first frame.
+                    let b = blend.min(t).max(1);
+                    let w = 1.0 - smoothstep(to_right / b as f32);
+                    [r[0] * w, r[1] * w]
+                }
+                (None, None) => [0.0; 2],
+            };
+            if let Some(o) = corr.get_mut(u) {
+                // Flag 0 stays: gap entries are written behind the scan.
+                *o = [c[0], c[1], 0.0];
+            }
+        }
+    }
+
+    // 4: IK, frame by frame; the first and last frames are never touched.
+    for (u, c) in corr.iter().enumerate().take(last).skip(1) {
+        if c[0] == 0.0 && c[1] == 0.0 {
+            continue;
+        }
+        let (Some(h), Some(k), Some(a)) = (
+            out.get(at(u, j, hip)).copied(),
+            out.get(at(u, j, knee)).copied(),
+            out.get(at(u, j, ankle)).copied(),
+        ) else {
+            continue;
+        };
+        let target = [a[0] + c[0], a[1], a[2] + c[1]];
+        let (nk, na) = two_bone_ik(h, k, a, target);
+        let moved = sub(na, a);
+        if let Some(o) = out.get_mut(at(u, j, knee)) {
+            *o = nk;
+        }
+        if let Some(o) = out.get_mut(at(u, j, ankle)) {
+            *o = na;
+        }
+        for (q, b) in below.iter().enumerate().take(j) {
+            if *b {
+                if let Some(o) = out.get_mut(at(u, j, q)) {
+                    *o = add(*o, moved);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::{vec, vec::Vec};
+
+    fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
+        norm(sub(a, b))
+    }
+
+    #[test]
+    fn ik_meets_a_reachable_target_and_keeps_bone_lengths() {
+        let (h, k, a) = ([0.0, 1.0, 0.0], [0.0, 0.55, 0.1], [0.0, 0.1, 0.0]);
+        let (l1, l2) = (dist(h, k), dist(k, a));
+        for target in [
+            [0.05, 0.1, 0.0],
+            [0.0, 0.2, -0.1],
+            [-0.1, 0.15, 0.08],
+            a,
+        ] {
+            let (nk, na) = two_bone_ik(h, k, a, target);
+            assert!(dist(na, target) < 1e-5, "{na:?} vs {target:?}");
+            assert!((dist(h, nk) - l1).abs() < 1e-5);
+            assert!((dist(nk, na) - l2).abs() < 1e-5);
+            // The knee still bends forward (+z), as the animated one did.
+            assert!(nk[2] > 0.0, "{nk:?}");
+        }
+    }
+
+    #[test]
+    fn ik_out_of_reach_is_clamped_without_nan() {
+        let (h, k, a) = ([0.0, 1.0, 0.0], [0.0, 0.55, 0.1], [0.0, 0.1, 0.0]);
+        let (l1, l2) = (dist(h, k), dist(k, a));
+        for target in [[0.0, -5.0, 0.0], [3.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.999, 0.0]] {
+            let (nk, na) = two_bone_ik(h, k, a, target);
+            assert!(finite(nk) && finite(na));
+            assert!((dist(h, nk) - l1).abs() < 1e-5, "{target:?}");
+            assert!((dist(nk, na) - l2).abs() < 1e-5, "{target:?}");
+        }
+        // Beyond reach: the leg points straight at the target.
+        let (_, na) = two_bone_ik(h, k, a, [0.0, -5.0, 0.0]);
+        assert!((dist(h, na) - (l1 + l2)).abs() < 1e-5 && na[0].abs() < 1e-6);
+        // Degenerate and non-finite inputs come back unchanged.
+        assert_eq!(two_bone_ik(h, h, a, [0.0; 3]), (h, a));
+        assert_eq!(two_bone_ik(h, k, a, [f32::NAN; 3]), (k, a));
+        // A straight leg still gets a bend.
+        let (nk, na) = two_bone_ik(h, [0.0, 0.5, 0.0], [0.0, 0.0, 0.0], [0.0, 0.3, 0.0]);
+        assert!(dist(na, [0.0, 0.3, 0.0]) < 1e-5 && (dist(h, nk) - 0.5).abs() < 1e-5);
+    }
+
+    /// Three joints (hip, knee, ankle) and a toe under the ankle; the ankle slides
+    /// slowly (0.09 m/s) on the floor from frame 10 to 30 and is lifted elsewhere.
+    fn sliding(frames: usize) -> Vec<[f32; 3]> {
+        let mut out = Vec::new();
+        for t in 0..frames {
+            let x = 0.003 * (t.clamp(10, 30) - 10) as f32;
+            let y = if (10..=30).contains(&t) { 0.1 } else { 0.3 };
+            let ankle = [x, y, 0.0];
+            out.push([0.0, 1.0, 0.0]);
+            out.push([0.0, 0.55, 0.12]);
+            out.push(ankle);
+            out.push([ankle[0], y - 0.08, 0.15]);
+        }
+        out
+    }
+
+    fn params() -> LockParams {
+        LockParams {
+            height: 0.03,
+            speed: 0.5,
+            blend: 4,
+            radius: 0.3,
+            fps: 30.0,
+        }
+    }
+
+    #[test]
+    fn a_sliding_planted_foot_is_locked() {
+        let frames = 41;
+        let leg = LegChain {
+            hip: 0,
+            knee: 1,
+            ankle: 2,
+            rest_height: 0.1,
+        };
+        let mut out = sliding(frames);
+        let orig = out.clone();
+        let mut scratch = vec![[0.0f32; 3]; frames];
+        let below = [false, false, false, true];
+        lock_leg(&mut out, 4, frames, &leg, &below, &params(), &mut scratch);
+        let ankle = |o: &[[f32; 3]], t: usize| o[t * 4 + 2];
+        // Held at one horizontal position through the contact, height as animated.
+        let held = ankle(&out, 10);
+        for t in 10..=30 {
+            let a = ankle(&out, t);
+            assert!((a[0] - held[0]).abs() < 1e-4 && (a[2] - held[2]).abs() < 1e-4, "{t}");
+            assert!((a[1] - 0.1).abs() < 1e-4);
+        }
+        // Ends untouched, frames far from the contact untouched.
+        assert_eq!(&out[..4], &orig[..4]);
+        assert_eq!(&out[40 * 4..], &orig[40 * 4..]);
+        assert_eq!(out[2 * 4 + 2], orig[2 * 4 + 2]);
+        for t in 0..frames {
+            let f = &out[t * 4..t * 4 + 4];
+            let g = &orig[t * 4..t * 4 + 4];
+            // Bone lengths kept, the toe moves with the ankle.
+            assert!((dist(f[0], f[1]) - dist(g[0], g[1])).abs() < 1e-5);
+            assert!((dist(f[1], f[2]) - dist(g[1], g[2])).abs() < 1e-5);
+            assert!(dist(sub(f[3], f[2]), sub(g[3], g[2])) < 1e-5);
+            // The hip never moves.
+            assert_eq!(f[0], g[0]);
+        }
+        // Blend: no horizontal frame-to-frame step much bigger than the animation's own.
+        let flat = |a: [f32; 3]| [a[0], 0.0, a[2]];
+        for t in 1..frames {
+            let step = dist(flat(ankle(&out, t)), flat(ankle(&out, t - 1)));
+            assert!(step < 0.02, "{t}: {step}");
+        }
+    }
+
+    #[test]
+    fn fast_or_high_feet_and_far_locks_are_left_alone() {
+        let frames = 41;
+        let leg = LegChain {
+            hip: 0,
+            knee: 1,
+            ankle: 2,
+            rest_height: 0.1,
+        };
+        let below = [false, false, false, true];
+        let mut scratch = vec![[0.0f32; 3]; frames];
+        // A contact that would need more than the radius.
+        let mut out = sliding(frames);
+        let orig = out.clone();
+        let p = LockParams {
+            radius: 0.01,
+            ..params()
+        };
+        lock_leg(&mut out, 4, frames, &leg, &below, &p, &mut scratch);
+        assert_eq!(out, orig);
+        // Nothing slow enough.
+        let p = LockParams {
+            speed: 0.01,
+            ..params()
+        };
+        lock_leg(&mut out, 4, frames, &leg, &below, &p, &mut scratch);
+        assert_eq!(out, orig);
+        // A rest height far below: never down.
+        let low = LegChain {
+            rest_height: -1.0,
+            ..leg
+        };
+        lock_leg(&mut out, 4, frames, &low, &below, &params(), &mut scratch);
+        assert_eq!(out, orig);
+        // Too little scratch or bad joints: nothing happens, nothing panics.
+        lock_leg(&mut out, 4, frames, &leg, &below, &params(), &mut scratch[..3]);
+        let bad = LegChain { ankle: 9, ..leg };
+        lock_leg(&mut out, 4, frames, &bad, &below, &params(), &mut scratch);
+        assert_eq!(out, orig);
+    }
+
+    #[test]
+    fn a_contact_on_the_first_frame_keeps_the_start() {
+        let frames = 20;
+        let leg = LegChain {
+            hip: 0,
+            knee: 1,
+            ankle: 2,
+            rest_height: 0.1,
+        };
+        // Planted from frame 0 to 12, sliding slowly.
+        let mut out = Vec::new();
+        for t in 0..frames {
+            let y = if t <= 12 { 0.1 } else { 0.3 };
+            out.push([0.0, 1.0, 0.0]);
+            out.push([0.0, 0.55, 0.12]);
+            out.push([0.004 * t as f32, y, 0.0]);
+            out.push([0.004 * t as f32, 0.02, 0.15]);
+        }
+        let orig = out.clone();
+        let mut scratch = vec![[0.0f32; 3]; frames];
+        lock_leg(&mut out, 4, frames, &leg, &[false, false, false, true], &params(), &mut scratch);
+        assert_eq!(&out[..4], &orig[..4]);
+        for t in 0..=12 {
+            assert!((out[t * 4 + 2][0] - orig[2][0]).abs() < 1e-5, "{t}");
+        }
+    }
+}
