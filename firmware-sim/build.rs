@@ -97,11 +97,17 @@ fn mode(m: SearchMode) -> String {
 
 fn restore(r: &mograph_golden::RestoreOpts) -> String {
     format!(
-        "RestoreOptions {{ blend: {}, smooth_sigma: {}, smooth_radius: {}, transition: Transition::{:?} }}",
+        "RestoreOptions {{ blend: {}, smooth_sigma: {}, smooth_radius: {}, transition: Transition::{:?}, \
+         foot_lock: {}, contact_height: {}, contact_speed: {}, lock_blend: {}, lock_radius: {} }}",
         r.blend,
         f(r.smooth_sigma),
         r.smooth_radius,
-        r.transition
+        r.transition,
+        r.foot_lock,
+        f(r.contact_height),
+        f(r.contact_speed),
+        r.lock_blend,
+        f(r.lock_radius)
     )
 }
 

@@ -47,13 +47,10 @@ fn main() -> anyhow::Result<()> {
     mocap_by_speed(&data.test.positions, &data.test.sequences, j, floor, fps);
     if seconds.is_empty() { return Ok(()); }
     let d = RestoreOptions::default();
-    let mut variants: Vec<(String, RestoreOptions)> = vec![("off".into(), RestoreOptions { foot_lock: false, ..d })];
-    for r in [0.1f32, 0.15, 0.25] {
-        for h in [0.02f32, 0.03, 0.05] {
-            variants.push((format!("r {r} h {h}"), RestoreOptions { lock_radius: r, contact_height: h, ..d }));
-        }
-    }
-    variants.push(("r .15 h .03 v .25".into(), RestoreOptions { contact_speed: 0.25, lock_radius: 0.15, ..d }));
+    let variants: Vec<(String, RestoreOptions)> = vec![
+        ("off".into(), RestoreOptions { foot_lock: false, ..d }),
+        ("blend 10".into(), RestoreOptions { lock_blend: 10, ..d }),
+    ];
     let long_opts = CompletionOptions {
         max_jumps: 15,
         ..Default::default()
@@ -86,6 +83,8 @@ fn main() -> anyhow::Result<()> {
             let (mut leg_ratio, mut nleg) = (0.0f64, 0usize);
             let mut by_speed = [0.0f64; 4];
             let mut disp: Vec<f32> = Vec::new();
+            let mut jerk_on = vec![0.0f64; j];
+            let mut jerk_off = vec![0.0f64; j];
             let (mut straight, mut touched) = (0usize, 0usize);
             for &(s, e) in &pairs {
                 let pos = &data.test.positions;
@@ -106,6 +105,22 @@ fn main() -> anyhow::Result<()> {
                     },
                 )?;
                 let o = &off[0].frames;
+                let jerk = |m: &[[f32; 3]], q: usize| -> f64 {
+                    let mut acc = 0.0;
+                    for t in 3..len {
+                        let p = |k: usize| m[(t - k) * j + q];
+                        let (a, b, c, e) = (p(0), p(1), p(2), p(3));
+                        acc += (0..3)
+                            .map(|i| (a[i] as f64 - 3.0 * b[i] as f64 + 3.0 * c[i] as f64 - e[i] as f64).powi(2))
+                            .sum::<f64>()
+                            .sqrt();
+                    }
+                    acc * (fps as f64).powi(3) / (len - 3) as f64
+                };
+                for q in 0..j {
+                    jerk_on[q] += jerk(&g.frames, q);
+                    jerk_off[q] += jerk(o, q);
+                }
                 for t in 0..len {
                     for &(h, k, f) in &[(1usize, 2usize, 3usize), (4, 5, 6)] {
                         let (x, y) = (g.frames[t * j + f], o[t * j + f]);
@@ -209,6 +224,14 @@ fn main() -> anyhow::Result<()> {
                 leg_ratio / nleg.max(1) as f64
             );
             disp.sort_by(|a, b| a.total_cmp(b));
+            let nf = found.max(1) as f64;
+            println!(
+                "              jerk per joint on/off: {}",
+                (0..j)
+                    .map(|q| format!("{q}:{:.0}/{:.0}", jerk_on[q] / nf, jerk_off[q] / nf))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
             let q = |f: f64| disp[((disp.len() - 1) as f64 * f) as usize];
             println!(
                 "              ankle moved: touched {:.1}% of ankle-frames; of all: p90 {:.3} p99 {:.3} max {:.3} m; leg straight (clamped) in {} of {} touched",

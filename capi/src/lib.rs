@@ -961,6 +961,17 @@ pub struct MographRestoreOptions {
     /// How jumps are bridged: 0 the blob's transition network when it has one (else the
     /// blend), 1 the network (an error without one), 2 the blend.
     pub transition: u32,
+    /// Foot locking: 1 holds planted feet still and fixes the legs by two-bone IK (the
+    /// default; needs the blob's leg chains), 0 leaves the feet as restored.
+    pub foot_lock: u32,
+    /// A foot is down while its ankle is less than this many metres above its rest height.
+    pub contact_height: f32,
+    /// A down foot is planted while its ankle moves slower than this (m/s, horizontal).
+    pub contact_speed: f32,
+    /// Frames over which a lock blends in and out (<= 65535).
+    pub lock_blend: u32,
+    /// Contacts needing a larger correction than this (metres) are left as restored.
+    pub lock_radius: f32,
 }
 
 impl MographRestoreOptions {
@@ -974,6 +985,11 @@ impl MographRestoreOptions {
                 Transition::Network => 1,
                 Transition::Blend => 2,
             },
+            foot_lock: o.foot_lock as u32,
+            contact_height: o.contact_height,
+            contact_speed: o.contact_speed,
+            lock_blend: o.lock_blend as u32,
+            lock_radius: o.lock_radius,
         }
     }
     fn to_runtime(self) -> Result<RestoreOptions, MographStatus> {
@@ -988,6 +1004,15 @@ impl MographRestoreOptions {
                 2 => Transition::Blend,
                 _ => return Err(bad),
             },
+            foot_lock: match self.foot_lock {
+                0 => false,
+                1 => true,
+                _ => return Err(bad),
+            },
+            contact_height: self.contact_height,
+            contact_speed: self.contact_speed,
+            lock_blend: narrow(self.lock_blend, bad)?,
+            lock_radius: self.lock_radius,
         })
     }
 }

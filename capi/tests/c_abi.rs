@@ -114,11 +114,16 @@ fn flatten(g: &Golden) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {} {}",
+                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e}",
                     r.blend,
                     r.smooth_sigma,
                     r.smooth_radius,
-                    r.transition.code()
+                    r.transition.code(),
+                    r.foot_lock as u32,
+                    r.contact_height,
+                    r.contact_speed,
+                    r.lock_blend,
+                    r.lock_radius
                 );
                 s.push_str("start");
                 floats(&mut s, start);
@@ -156,11 +161,16 @@ fn flatten(g: &Golden) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {} {}",
+                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e}",
                     r.blend,
                     r.smooth_sigma,
                     r.smooth_radius,
-                    r.transition.code()
+                    r.transition.code(),
+                    r.foot_lock as u32,
+                    r.contact_height,
+                    r.contact_speed,
+                    r.lock_blend,
+                    r.lock_radius
                 );
                 s.push_str("history");
                 floats(&mut s, history);

@@ -244,6 +244,11 @@ fn restore(
         f(r.smooth_sigma),
         r.smooth_radius as u32,
         r.transition.code(),
+        r.foot_lock as u32,
+        f(r.contact_height),
+        f(r.contact_speed),
+        r.lock_blend as u32,
+        f(r.lock_radius),
     ]);
     let n = frames as usize * joints * 3;
     let out = w.alloc(n * 4);

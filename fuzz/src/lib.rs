@@ -284,6 +284,7 @@ impl RestoreSpec {
                 1 => Transition::Network,
                 _ => Transition::Blend,
             },
+            ..RestoreOptions::default()
         }
     }
 }

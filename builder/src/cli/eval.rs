@@ -92,6 +92,18 @@ pub struct EvalArgs {
     /// comparison of issue 6).
     #[arg(long)]
     pub no_foot_lock: bool,
+    /// Completion: foot-lock contact height (m above the rest height; default the runtime's).
+    #[arg(long)]
+    pub contact_height: Option<f32>,
+    /// Completion: foot-lock contact speed (m/s; default the runtime's).
+    #[arg(long)]
+    pub contact_speed: Option<f32>,
+    /// Completion: foot-lock blend frames (default the runtime's).
+    #[arg(long)]
+    pub lock_blend: Option<u16>,
+    /// Completion: foot-lock radius (m; default the runtime's).
+    #[arg(long)]
+    pub lock_radius: Option<f32>,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
@@ -276,9 +288,16 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     pairs: a.pairs,
                     long_jumps: 15,
                     foot_height: 0.025,
-                    restore: mograph_runtime::restore::RestoreOptions {
-                        foot_lock: !a.no_foot_lock,
-                        ..Default::default()
+                    restore: {
+                        let d = mograph_runtime::restore::RestoreOptions::default();
+                        mograph_runtime::restore::RestoreOptions {
+                            foot_lock: !a.no_foot_lock,
+                            contact_height: a.contact_height.unwrap_or(d.contact_height),
+                            contact_speed: a.contact_speed.unwrap_or(d.contact_speed),
+                            lock_blend: a.lock_blend.unwrap_or(d.lock_blend),
+                            lock_radius: a.lock_radius.unwrap_or(d.lock_radius),
+                            ..d
+                        }
                     },
                 },
                 net.as_deref(),

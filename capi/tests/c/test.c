@@ -189,6 +189,11 @@ static void run_completion(const MographBlob *blob, size_t pose_len) {
   r.smooth_sigma = read_f();
   r.smooth_radius = (uint32_t)read_u();
   r.transition = (uint32_t)read_u();
+  r.foot_lock = (uint32_t)read_u();
+  r.contact_height = read_f();
+  r.contact_speed = read_f();
+  r.lock_blend = (uint32_t)read_u();
+  r.lock_radius = read_f();
   expect_word("start");
   float *start = read_floats(pose_len);
   expect_word("end");
@@ -251,6 +256,11 @@ static void run_prediction(const MographBlob *blob, size_t pose_len) {
   r.smooth_sigma = read_f();
   r.smooth_radius = (uint32_t)read_u();
   r.transition = (uint32_t)read_u();
+  r.foot_lock = (uint32_t)read_u();
+  r.contact_height = read_f();
+  r.contact_speed = read_f();
+  r.lock_blend = (uint32_t)read_u();
+  r.lock_radius = read_f();
   expect_word("history");
   size_t history_len = observed * pose_len;
   float *history = read_floats(history_len);

@@ -12,19 +12,23 @@
 //!    mean position: a foot that touches down and comes to rest is held from touch-down to
 //!    lift-off, including the frames in which it still slides in or rolls off (the clip is
 //!    known in full, so this is found offline), and a foot that shuffles on along the floor
-//!    is held step by step. Contacts keep at least one frame between them.
+//!    is held step by step. Contacts keep at least half a blend of frames between them.
 //! 2. **Lock position.** The ankle keeps one horizontal position for the whole contact: the
 //!    mean of its core; a contact that holds the first (last) frame keeps the first (last)
 //!    frame's position instead, so the exact start and end poses stay exact. Its height
 //!    stays as animated. A core that itself slides farther than the radius (a deliberate
 //!    slide, a pivot) is left alone, as engines unlock a foot that strays.
-//! 3. **Blend.** The correction (lock position minus animated ankle) fades to zero over
-//!    [`lock_blend`](super::RestoreOptions::lock_blend) frames before and after each
-//!    contact (smoothstep), and crossfades from one contact's to the next where they are
-//!    closer than that; it is zero on the first and last frame.
-//! 4. **IK.** Hip fixed, the knee is solved analytically in the plane through the hip, the
-//!    ankle target and the animated knee (the leg's own bend), both bone lengths kept
-//!    exactly; a target out of reach gets the leg straightened towards it. Joints below
+//! 3. **Blend.** Over [`lock_blend`](super::RestoreOptions::lock_blend) frames before and
+//!    after each contact the ankle goes from its animated path to the lock position with a
+//!    smoothstep weight (positions are mixed, so the ankle arrives at rest and leaves from
+//!    rest, no velocity jump). Between contacts closer than two blends the ankle goes from
+//!    one lock to the next by smoothstep plus the animated path's own bulge off its chord
+//!    (windowed by sin²): at rest on both locks, the swing's shape kept in between. The
+//!    first and last frames are untouched.
+//! 4. **IK.** Hip fixed, the knee is solved analytically in the plane through the hip and
+//!    the ankle target that holds the animated knee's bend direction, both bone lengths kept
+//!    exactly; a target out of reach gets the leg straightened towards it, and the last 2%
+//!    of the reach is soft (the usual soft IK), so a leg pulled straight does not snap. Joints below
 //!    the ankle (its descendants: toes, if any) move rigidly with it.
 //!
 //! The scratch (one `[f32; 3]` per frame) is the restore's retiming buffer, which is no
@@ -71,11 +75,16 @@ fn finite(a: [f32; 3]) -> bool {
     a.iter().all(|v| v.is_finite())
 }
 
+/// Fraction of the leg's length over which the IK's reach goes soft before full extension.
+const SOFT_REACH: f32 = 0.02;
+
 /// Analytic two-bone IK: the hip stays, the knee and ankle move so that the ankle meets
-/// `target` with both bone lengths (hip-knee, knee-ankle, as given) kept; the knee bends in
-/// the plane through the hip, the target and the given knee. A target beyond reach (or
+/// `target` with both bone lengths (hip-knee, knee-ankle, as given) kept; the knee bends
+/// towards the side the given knee bends to (its offset from the given hip-ankle line), in
+/// the plane through the hip and the target. A target beyond reach (or
 /// closer than the bones can fold) gets the nearest reachable point on the line from the
-/// hip towards it. Returns `(knee, ankle)`, or the given ones when the chain is degenerate
+/// hip towards it; within the last 2% of the leg's length (beyond the given leg's own
+/// extension) the reach goes soft, so the leg straightens smoothly. Returns `(knee, ankle)`, or the given ones when the chain is degenerate
 /// (zero-length bones or a target on the hip) or anything is not finite.
 pub(crate) fn two_bone_ik(
     hip: [f32; 3],
@@ -92,7 +101,23 @@ pub(crate) fn two_bone_ik(
         return unchanged;
     }
     let dir = scale(d, 1.0 / dist);
-    let reach = dist.clamp(libm::fabsf(l1 - l2), l1 + l2);
+    // Soft reach near full extension (the usual soft IK): past `thr` the reach approaches
+    // the leg's length exponentially instead of hitting it, so the knee straightens
+    // smoothly rather than snapping (the knee's height over the hip-ankle line has an
+    // infinite slope at full extension). `thr` is never below the given leg's own
+    // extension, so a target on the given ankle is met exactly.
+    let full = l1 + l2;
+    let given = norm(sub(ankle, hip)).min(full);
+    let thr = (full * (1.0 - SOFT_REACH)).max(given);
+    let soft = full - thr;
+    let reach = if dist <= thr {
+        dist
+    } else if soft > 1e-6 {
+        full - soft * libm::expf(-(dist - thr) / soft)
+    } else {
+        full
+    };
+    let reach = reach.clamp(libm::fabsf(l1 - l2), full);
     if reach < 1e-6 {
         return unchanged;
     }
@@ -100,9 +125,23 @@ pub(crate) fn two_bone_ik(
     // above that line; a <= l1 whenever |l1 - l2| <= reach <= l1 + l2.
     let a = (l1 * l1 - l2 * l2 + reach * reach) / (2.0 * reach);
     let h = libm::sqrtf((l1 * l1 - a * a).max(0.0));
-    // The bend direction: the given knee's offset from the hip-target line.
+    // The bend direction: the given knee's offset from the given hip-ankle line (the
+    // leg's own bend, stable however far the target moved), made perpendicular to the
+    // new line; for a straight given leg, its offset from the hip-target line.
     let v = sub(knee, hip);
-    let mut pole = sub(v, scale(dir, dot(v, dir)));
+    let given = sub(ankle, hip);
+    let gl = norm(given);
+    let mut pole = [0.0f32; 3];
+    if gl > 1e-6 {
+        let g = scale(given, 1.0 / gl);
+        let bend = sub(v, scale(g, dot(v, g)));
+        if norm(bend) > 1e-3 * l1 {
+            pole = sub(bend, scale(dir, dot(bend, dir)));
+        }
+    }
+    if norm(pole) < 1e-6 {
+        pole = sub(v, scale(dir, dot(v, dir)));
+    }
     if norm(pole) < 1e-6 {
         // A straight leg pointing at the target: any perpendicular will do; take the
         // world axis least aligned with the leg.
@@ -208,7 +247,9 @@ pub(crate) fn lock_leg(
         return;
     };
     let mut t = 0usize;
-    // Contacts keep at least one free frame between them.
+    // Contacts keep at least half a blend of free frames between them, so a foot that
+    // moves on from one lock to the next does so over several frames, not in one.
+    let gap = (blend / 2).max(1);
     let mut free_from = 0usize;
     while t < frames {
         if !planted(out, t) {
@@ -276,10 +317,16 @@ pub(crate) fn lock_leg(
                 *c = [l[0] - a[0], l[2] - a[2], 1.0];
             }
         }
-        free_from = e.saturating_add(2);
+        free_from = e.saturating_add(1).saturating_add(gap);
     }
 
-    // 3: blend between contacts (and to zero at the ends).
+    // 3: blend between contacts (and to zero at the ends). The blend mixes positions,
+    // not offsets: the ankle goes from the animated path to the lock with a weight whose
+    // slope is zero where it reaches the lock, so the ankle arrives at rest.
+    let lock_of = |out: &[[f32; 3]], corr: &[[f32; 3]], i: usize| -> Option<[f32; 2]> {
+        let (a, c) = (pos(out, i)?, corr.get(i)?);
+        Some([a[0] + c[0], a[2] + c[1]])
+    };
     let mut t = 0usize;
     while t < frames {
         if corr.get(t).is_some_and(|c| c[2] != 0.0) {
@@ -291,40 +338,64 @@ pub(crate) fn lock_leg(
             t = t.saturating_add(1);
         }
         // Gap g0..t; contacts (if any) end at g0 - 1 and start at t.
-        let left = g0.checked_sub(1).and_then(|i| corr.get(i)).copied();
-        let right = corr.get(t).copied();
+        let left = g0.checked_sub(1).and_then(|i| lock_of(out, corr, i));
+        let right = lock_of(out, corr, t);
         for u in g0..t {
+            let Some(x) = pos(out, u) else { continue };
             let from_left = u.saturating_sub(g0) as f32 + 1.0;
             let to_right = t.saturating_sub(u) as f32;
-            let c = match (left, right) {
+            // Target (x, z) and its weight against the animated path.
+            let (target, w) = match (left, right) {
                 (Some(l), Some(r)) => {
                     let span = t.saturating_sub(g0) as f32 + 1.0;
                     if span < 2.0 * blend as f32 {
-                        let w = smoothstep(from_left / span);
-                        [l[0] + (r[0] - l[0]) * w, l[1] + (r[1] - l[1]) * w]
+                        // Close contacts: from one lock to the next by smoothstep, plus
+                        // the animated path's own bulge off its chord (windowed by
+                        // sin², zero with zero slope at both ends): at rest on each lock,
+                        // the swing's shape kept in between.
+                        let (Some(xl), Some(xr)) = (
+                            g0.checked_sub(1).and_then(|i| pos(out, i)),
+                            pos(out, t),
+                        ) else {
+                            continue;
+                        };
+                        let f = from_left / span;
+                        let k = smoothstep(f);
+                        let sn = libm::sinf(core::f32::consts::PI * f);
+                        let bulge = sn * sn;
+                        let dev = |i: usize| x[i] - (xl[i] + (xr[i] - xl[i]) * k);
+                        (
+                            [
+                                l[0] + (r[0] - l[0]) * k + bulge * dev(0),
+                                l[1] + (r[1] - l[1]) * k + bulge * dev(2),
+                            ],
+                            1.0,
+                        )
                     } else {
                         let wl = 1.0 - smoothstep(from_left / blend as f32);
                         let wr = 1.0 - smoothstep(to_right / blend as f32);
-                        [l[0] * wl + r[0] * wr, l[1] * wl + r[1] * wr]
+                        if wl >= wr {
+                            (l, wl)
+                        } else {
+                            (r, wr)
+                        }
                     }
                 }
                 (Some(l), None) => {
-                    // Reaches zero by the last frame.
+                    // Back on the animated path by the last frame.
                     let b = blend.min(last.saturating_sub(g0).saturating_add(1)).max(1);
-                    let w = 1.0 - smoothstep(from_left / b as f32);
-                    [l[0] * w, l[1] * w]
+                    (l, 1.0 - smoothstep(from_left / b as f32))
                 }
                 (None, Some(r)) => {
-                    // Starts from zero on the first frame.
+                    // From the animated path on the first frame.
                     let b = blend.min(t).max(1);
-                    let w = 1.0 - smoothstep(to_right / b as f32);
-                    [r[0] * w, r[1] * w]
+                    (r, 1.0 - smoothstep(to_right / b as f32))
                 }
-                (None, None) => [0.0; 2],
+                (None, None) => ([x[0], x[2]], 0.0),
             };
             if let Some(o) = corr.get_mut(u) {
                 // Flag 0 stays: gap entries are written behind the scan.
-                *o = [c[0], c[1], 0.0];
+                *o = [(target[0] - x[0]) * w, (target[1] - x[2]) * w, 0.0];
             }
         }
     }
@@ -399,6 +470,13 @@ mod tests {
             assert!((dist(h, nk) - l1).abs() < 1e-5, "{target:?}");
             assert!((dist(nk, na) - l2).abs() < 1e-5, "{target:?}");
         }
+        // A nearly straight leg whose ankle moves forward keeps bending forward (relative
+        // to the new hip-target line the given knee lies behind).
+        let (k2, a2) = ([0.0, 0.55, 0.01], [0.0, 0.1, 0.0]);
+        let (nk, na) = two_bone_ik(h, k2, a2, [0.0, 0.15, 0.15]);
+        let d = sub(na, h);
+        let off = sub(sub(nk, h), scale(d, dot(sub(nk, h), d) / dot(d, d)));
+        assert!(off[2] > 0.0 && dist(na, [0.0, 0.15, 0.15]) < 1e-5, "{nk:?}");
         // Beyond reach: the leg points straight at the target.
         let (_, na) = two_bone_ik(h, k, a, [0.0, -5.0, 0.0]);
         assert!((dist(h, na) - (l1 + l2)).abs() < 1e-5 && na[0].abs() < 1e-6);

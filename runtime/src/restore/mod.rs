@@ -84,7 +84,7 @@ impl Default for RestoreOptions {
             foot_lock: true,
             contact_height: 0.02,
             contact_speed: 0.5,
-            lock_blend: 5,
+            lock_blend: 10,
             lock_radius: 0.2,
         }
     }

@@ -183,6 +183,11 @@ pub struct RestoreOpts {
     /// `auto` (absent), `network` or `blend`.
     #[serde(default)]
     pub transition: TransitionOpt,
+    pub foot_lock: bool,
+    pub contact_height: f32,
+    pub contact_speed: f32,
+    pub lock_blend: u16,
+    pub lock_radius: f32,
 }
 
 /// [`Transition`], by name.
@@ -224,6 +229,11 @@ impl From<RestoreOpts> for RestoreOptions {
             smooth_sigma: o.smooth_sigma,
             smooth_radius: o.smooth_radius,
             transition: o.transition.into(),
+            foot_lock: o.foot_lock,
+            contact_height: o.contact_height,
+            contact_speed: o.contact_speed,
+            lock_blend: o.lock_blend,
+            lock_radius: o.lock_radius,
         }
     }
 }
@@ -461,6 +471,11 @@ pub const RESTORE_OPTS: RestoreOpts = RestoreOpts {
     smooth_sigma: 2.0,
     smooth_radius: 5,
     transition: TransitionOpt::Auto,
+    foot_lock: true,
+    contact_height: 0.02,
+    contact_speed: 0.5,
+    lock_blend: 10,
+    lock_radius: 0.2,
 };
 
 /// Global frame `offset` frames into sequence `seq` (clamped to the take).
