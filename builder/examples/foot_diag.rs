@@ -39,17 +39,36 @@ fn main() -> anyhow::Result<()> {
     let fps = data.fps();
     let mut floor = [0.0f32; 2];
     for (i, &f) in FEET.iter().enumerate() {
-        let mut h: Vec<f32> = data.train.positions.chunks_exact(j).map(|p| p[f][1]).collect();
+        let mut h: Vec<f32> = data
+            .train
+            .positions
+            .chunks_exact(j)
+            .map(|p| p[f][1])
+            .collect();
         h.sort_by(|a, b| a.total_cmp(b));
         floor[i] = h[h.len() / 20];
     }
     println!("floor {floor:?}");
     mocap_by_speed(&data.test.positions, &data.test.sequences, j, floor, fps);
-    if seconds.is_empty() { return Ok(()); }
+    if seconds.is_empty() {
+        return Ok(());
+    }
     let d = RestoreOptions::default();
     let variants: Vec<(String, RestoreOptions)> = vec![
-        ("off".into(), RestoreOptions { foot_lock: false, ..d }),
-        ("blend 10".into(), RestoreOptions { lock_blend: 10, ..d }),
+        (
+            "off".into(),
+            RestoreOptions {
+                foot_lock: false,
+                ..d
+            },
+        ),
+        (
+            "blend 10".into(),
+            RestoreOptions {
+                lock_blend: 10,
+                ..d
+            },
+        ),
     ];
     let long_opts = CompletionOptions {
         max_jumps: 15,
@@ -75,7 +94,10 @@ fn main() -> anyhow::Result<()> {
                 }
             })
             .collect();
-        println!("== {sec} s ({})", if natural { "natural" } else { "random" });
+        println!(
+            "== {sec} s ({})",
+            if natural { "natural" } else { "random" }
+        );
         for (name, ro) in &variants {
             // Sums of per-step skating (m/s summed over steps and feet) by class.
             let (mut near_j, mut fades, mut plain, mut src_sum) = (0.0f64, 0.0, 0.0, 0.0);
@@ -111,7 +133,10 @@ fn main() -> anyhow::Result<()> {
                         let p = |k: usize| m[(t - k) * j + q];
                         let (a, b, c, e) = (p(0), p(1), p(2), p(3));
                         acc += (0..3)
-                            .map(|i| (a[i] as f64 - 3.0 * b[i] as f64 + 3.0 * c[i] as f64 - e[i] as f64).powi(2))
+                            .map(|i| {
+                                (a[i] as f64 - 3.0 * b[i] as f64 + 3.0 * c[i] as f64 - e[i] as f64)
+                                    .powi(2)
+                            })
                             .sum::<f64>()
                             .sqrt();
                     }
@@ -167,14 +192,21 @@ fn main() -> anyhow::Result<()> {
                         let (x, y) = (g.frames[(t - 1) * j + f], g.frames[t * j + f]);
                         let low = x[1].max(y[1]) - floor[fi] < 0.025;
                         if low {
-                            let v = ((y[0] - x[0]) as f64).hypot((y[2] - x[2]) as f64)
-                                * fps as f64;
+                            let v = ((y[0] - x[0]) as f64).hypot((y[2] - x[2]) as f64) * fps as f64;
                             let tt = t as f64 - 0.5;
                             let dj = junctions
                                 .iter()
                                 .map(|&c| (c - tt).abs())
                                 .fold(f64::INFINITY, f64::min);
-                            let b = if v < 0.2 { 0 } else if v < 0.5 { 1 } else if v < 1.0 { 2 } else { 3 };
+                            let b = if v < 0.2 {
+                                0
+                            } else if v < 0.5 {
+                                1
+                            } else if v < 1.0 {
+                                2
+                            } else {
+                                3
+                            };
                             by_speed[b] += v;
                             if tt < 10.0 || (len as f64 - 1.0 - tt) < 10.0 {
                                 fades += v;
@@ -255,7 +287,13 @@ fn main() -> anyhow::Result<()> {
 }
 
 /// Skating of held-out mocap by speed bucket (m/s summed / steps).
-pub fn mocap_by_speed(pos: &[[f32; 3]], seqs: &[(String, usize)], j: usize, floor: [f32; 2], fps: f32) {
+pub fn mocap_by_speed(
+    pos: &[[f32; 3]],
+    seqs: &[(String, usize)],
+    j: usize,
+    floor: [f32; 2],
+    fps: f32,
+) {
     let mut by = [0.0f64; 4];
     let mut lowframes = [0usize; 4];
     let mut n = 0usize;
@@ -266,7 +304,15 @@ pub fn mocap_by_speed(pos: &[[f32; 3]], seqs: &[(String, usize)], j: usize, floo
                 let (x, y) = (pos[(t - 1) * j + f], pos[t * j + f]);
                 if x[1].max(y[1]) - floor[fi] < 0.025 {
                     let v = ((y[0] - x[0]) as f64).hypot((y[2] - x[2]) as f64) * fps as f64;
-                    let b = if v < 0.2 { 0 } else if v < 0.5 { 1 } else if v < 1.0 { 2 } else { 3 };
+                    let b = if v < 0.2 {
+                        0
+                    } else if v < 0.5 {
+                        1
+                    } else if v < 1.0 {
+                        2
+                    } else {
+                        3
+                    };
                     by[b] += v;
                     lowframes[b] += 1;
                 }

@@ -3,5 +3,6 @@
 mod write;
 
 pub use write::{
-    leg_chains, quantize_poses, tiny_example, BlobContents, BlobWriter, IndexContents, SourceRotations,
+    leg_chains, quantize_poses, tiny_example, BlobContents, BlobWriter, IndexContents,
+    SourceRotations,
 };

@@ -156,15 +156,8 @@ pub fn evaluate(
                     (l2p(&v, &truth, &std), npss(&v, &truth, dims))
                 };
                 let linear = lerp_motion(last, target, n + 2);
-                let found = query::complete(
-                    &blob,
-                    last,
-                    target,
-                    (n + 2) as u32,
-                    1,
-                    options,
-                    p.restore,
-                )?;
+                let found =
+                    query::complete(&blob, last, target, (n + 2) as u32, 1, options, p.restore)?;
                 let ok = !found.is_empty();
                 let g = if ok {
                     score(&found[0].frames)
@@ -298,8 +291,7 @@ pub fn evaluate(
             .map(|&(s, e)| {
                 let pos = &data.test.positions;
                 let (a, b) = (&pos[s * j..(s + 1) * j], &pos[e * j..(e + 1) * j]);
-                let found =
-                    query::complete(&blob, a, b, len as u32, 1, long_opts, p.restore)?;
+                let found = query::complete(&blob, a, b, len as u32, 1, long_opts, p.restore)?;
                 bar.inc(1);
                 let Some(g) = found.first() else {
                     return Ok(None);

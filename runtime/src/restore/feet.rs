@@ -145,7 +145,11 @@ pub(crate) fn two_bone_ik(
     if norm(pole) < 1e-6 {
         // A straight leg pointing at the target: any perpendicular will do; take the
         // world axis least aligned with the leg.
-        let ax = [libm::fabsf(dir[0]), libm::fabsf(dir[1]), libm::fabsf(dir[2])];
+        let ax = [
+            libm::fabsf(dir[0]),
+            libm::fabsf(dir[1]),
+            libm::fabsf(dir[2]),
+        ];
         let axis = if ax[0] <= ax[1] && ax[0] <= ax[2] {
             [1.0, 0.0, 0.0]
         } else if ax[1] <= ax[2] {
@@ -227,9 +231,8 @@ pub(crate) fn lock_leg(
     let last = frames.saturating_sub(1);
     let blend = p.blend.max(1);
     let pos = |out: &[[f32; 3]], t: usize| out.get(at(t, j, ankle)).copied();
-    let down = |out: &[[f32; 3]], t: usize| {
-        pos(out, t).is_some_and(|a| a[1] - leg.rest_height < p.height)
-    };
+    let down =
+        |out: &[[f32; 3]], t: usize| pos(out, t).is_some_and(|a| a[1] - leg.rest_height < p.height);
     let speed = |out: &[[f32; 3]], t: usize| {
         let (lo, hi) = (t.saturating_sub(1), t.saturating_add(1).min(last));
         match (pos(out, lo), pos(out, hi)) {
@@ -281,7 +284,9 @@ pub(crate) fn lock_leg(
         // touch-down slide before it and the roll-off after it (absorbing later cores
         // that are near too).
         let mut s = c0.max(free_from);
-        while s > free_from && down(out, s.saturating_sub(1)) && near(out, s.saturating_sub(1), mean)
+        while s > free_from
+            && down(out, s.saturating_sub(1))
+            && near(out, s.saturating_sub(1), mean)
         {
             s = s.saturating_sub(1);
         }
@@ -353,21 +358,20 @@ pub(crate) fn lock_leg(
                         // the animated path's own bulge off its chord (windowed by
                         // sin², zero with zero slope at both ends): at rest on each lock,
                         // the swing's shape kept in between.
-                        let (Some(xl), Some(xr)) = (
-                            g0.checked_sub(1).and_then(|i| pos(out, i)),
-                            pos(out, t),
-                        ) else {
+                        let (Some(xl), Some(xr)) =
+                            (g0.checked_sub(1).and_then(|i| pos(out, i)), pos(out, t))
+                        else {
                             continue;
                         };
                         let f = from_left / span;
                         let k = smoothstep(f);
                         let sn = libm::sinf(core::f32::consts::PI * f);
                         let bulge = sn * sn;
-                        let dev = |i: usize| x[i] - (xl[i] + (xr[i] - xl[i]) * k);
+                        let dev = |a: f32, pl: f32, pr: f32| a - (pl + (pr - pl) * k);
                         (
                             [
-                                l[0] + (r[0] - l[0]) * k + bulge * dev(0),
-                                l[1] + (r[1] - l[1]) * k + bulge * dev(2),
+                                l[0] + (r[0] - l[0]) * k + bulge * dev(x[0], xl[0], xr[0]),
+                                l[1] + (r[1] - l[1]) * k + bulge * dev(x[2], xl[2], xr[2]),
                             ],
                             1.0,
                         )
@@ -445,12 +449,7 @@ mod tests {
     fn ik_meets_a_reachable_target_and_keeps_bone_lengths() {
         let (h, k, a) = ([0.0, 1.0, 0.0], [0.0, 0.55, 0.1], [0.0, 0.1, 0.0]);
         let (l1, l2) = (dist(h, k), dist(k, a));
-        for target in [
-            [0.05, 0.1, 0.0],
-            [0.0, 0.2, -0.1],
-            [-0.1, 0.15, 0.08],
-            a,
-        ] {
+        for target in [[0.05, 0.1, 0.0], [0.0, 0.2, -0.1], [-0.1, 0.15, 0.08], a] {
             let (nk, na) = two_bone_ik(h, k, a, target);
             assert!(dist(na, target) < 1e-5, "{na:?} vs {target:?}");
             assert!((dist(h, nk) - l1).abs() < 1e-5);
@@ -464,7 +463,12 @@ mod tests {
     fn ik_out_of_reach_is_clamped_without_nan() {
         let (h, k, a) = ([0.0, 1.0, 0.0], [0.0, 0.55, 0.1], [0.0, 0.1, 0.0]);
         let (l1, l2) = (dist(h, k), dist(k, a));
-        for target in [[0.0, -5.0, 0.0], [3.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.999, 0.0]] {
+        for target in [
+            [0.0, -5.0, 0.0],
+            [3.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.999, 0.0],
+        ] {
             let (nk, na) = two_bone_ik(h, k, a, target);
             assert!(finite(nk) && finite(na));
             assert!((dist(h, nk) - l1).abs() < 1e-5, "{target:?}");
@@ -533,7 +537,10 @@ mod tests {
         let held = ankle(&out, 10);
         for t in 10..=30 {
             let a = ankle(&out, t);
-            assert!((a[0] - held[0]).abs() < 1e-4 && (a[2] - held[2]).abs() < 1e-4, "{t}");
+            assert!(
+                (a[0] - held[0]).abs() < 1e-4 && (a[2] - held[2]).abs() < 1e-4,
+                "{t}"
+            );
             assert!((a[1] - 0.1).abs() < 1e-4);
         }
         // Ends untouched, frames far from the contact untouched.
@@ -593,7 +600,15 @@ mod tests {
         lock_leg(&mut out, 4, frames, &low, &below, &params(), &mut scratch);
         assert_eq!(out, orig);
         // Too little scratch or bad joints: nothing happens, nothing panics.
-        lock_leg(&mut out, 4, frames, &leg, &below, &params(), &mut scratch[..3]);
+        lock_leg(
+            &mut out,
+            4,
+            frames,
+            &leg,
+            &below,
+            &params(),
+            &mut scratch[..3],
+        );
         let bad = LegChain { ankle: 9, ..leg };
         lock_leg(&mut out, 4, frames, &bad, &below, &params(), &mut scratch);
         assert_eq!(out, orig);
@@ -619,7 +634,15 @@ mod tests {
         }
         let orig = out.clone();
         let mut scratch = vec![[0.0f32; 3]; frames];
-        lock_leg(&mut out, 4, frames, &leg, &[false, false, false, true], &params(), &mut scratch);
+        lock_leg(
+            &mut out,
+            4,
+            frames,
+            &leg,
+            &[false, false, false, true],
+            &params(),
+            &mut scratch,
+        );
         assert_eq!(&out[..4], &orig[..4]);
         for t in 0..=12 {
             assert!((out[t * 4 + 2][0] - orig[2][0]).abs() < 1e-5, "{t}");
