@@ -177,6 +177,17 @@ typedef struct MographRestoreOptions {
   // How jumps are bridged: 0 the blob's transition network when it has one (else the
   // blend), 1 the network (an error without one), 2 the blend.
   uint32_t transition;
+  // Foot locking: 1 holds planted feet still and fixes the legs by two-bone IK (the
+  // default; needs the blob's leg chains), 0 leaves the feet as restored.
+  uint32_t foot_lock;
+  // A foot is down while its ankle is less than this many metres above its rest height.
+  float contact_height;
+  // A down foot is planted while its ankle moves slower than this (m/s, horizontal).
+  float contact_speed;
+  // Frames over which a lock blends in and out (<= 65535).
+  uint32_t lock_blend;
+  // Contacts needing a larger correction than this (metres) are left as restored.
+  float lock_radius;
 } MographRestoreOptions;
 
 // Caller-side storage that always fits a [`MographBlob`] (checked at compile time).

@@ -473,30 +473,40 @@ fn fk_gap(blob: &Blob, options: RestoreOptions, label: &str) -> (f32, f32, f32) 
 
 /// The rotations are not smoothed (a clip followed without a jump comes back as stored);
 /// the positions are, by default (Gaussian, sigma 2 frames), which is most of the gap.
-/// Tolerances: default options mean 15 mm, 99th percentile 80 mm, max 250 mm (the largest
+/// The rotations are not foot-locked either, so these compare with the positions' foot
+/// locking off. Tolerances: mean 15 mm, 99th percentile 80 mm, max 250 mm (the largest
 /// gaps are in the last frames, where positions fade to the end pose linearly and the
 /// rotations by slerp); with position smoothing off, mean 2 mm, 99th percentile 30 mm.
+/// With foot locking on (the default) the legs differ by the lock's correction as well:
+/// mean 15 mm, 99th percentile 140 mm, max 280 mm here.
 #[test]
 fn forward_kinematics_of_the_rotations_matches_the_positions() {
     let bytes = graph_with_rotations();
     let blob = Blob::open(&bytes).unwrap();
-    let unsmoothed = RestoreOptions {
-        smooth_sigma: 0.0,
+    let unlocked = RestoreOptions {
+        foot_lock: false,
         ..Default::default()
     };
-    let (mean, p99, max) = fk_gap(&blob, RestoreOptions::default(), "default restore");
+    let unsmoothed = RestoreOptions {
+        smooth_sigma: 0.0,
+        ..unlocked
+    };
+    let (mean, p99, max) = fk_gap(&blob, unlocked, "default restore, no foot lock");
     assert!(
         mean < 0.015 && p99 < 0.08 && max < 0.25,
         "{mean} {p99} {max}"
     );
-    let (mean, p99, _) = fk_gap(&blob, unsmoothed, "unsmoothed restore");
+    let (mean, p99, _) = fk_gap(&blob, unsmoothed, "unsmoothed restore, no foot lock");
     assert!(mean < 0.002 && p99 < 0.03, "{mean} {p99}");
+    let (mean, p99, max) = fk_gap(&blob, RestoreOptions::default(), "default restore");
+    assert!(mean < 0.02 && p99 < 0.2 && max < 0.35, "{mean} {p99} {max}");
 }
 
 /// The same on a blob with a transition network: both restores place every segment by
 /// one walk, so the root goes where the positions go; inside the network's gaps the
 /// positions are the network's and the rotations a blend, so the gap there is the
-/// network's correction. Tolerances: mean 20 mm, 99th percentile 120 mm, max 300 mm.
+/// network's correction. Tolerances: mean 20 mm, 99th percentile 120 mm, max 300 mm
+/// (positions without foot locking, which the rotations do not have).
 #[test]
 fn forward_kinematics_matches_the_positions_where_the_network_bridges() {
     let bytes = graph_with_rotations_and_net();
@@ -516,7 +526,11 @@ fn forward_kinematics_matches_the_positions_where_the_network_bridges() {
         .filter(|(a, b)| a.frames != b.frames)
         .count();
     assert!(moved > 0, "no result was bridged by the network");
-    let (mean, p99, max) = fk_gap(&blob, RestoreOptions::default(), "network transitions");
+    let unlocked = RestoreOptions {
+        foot_lock: false,
+        ..Default::default()
+    };
+    let (mean, p99, max) = fk_gap(&blob, unlocked, "network transitions, no foot lock");
     assert!(
         mean < 0.020 && p99 < 0.12 && max < 0.30,
         "{mean} {p99} {max}"

@@ -68,9 +68,11 @@ fn the_network_fills_the_frames_around_each_jump_and_nothing_else() {
     let (start, end) = (&take[100 * j..101 * j], &take[250 * j..251 * j]);
     let found = plans(&blob, start, end, 150);
     // Without smoothing or retiming, the output frames are the path's frames one to one.
+    // (No foot locking either: it moves feet anywhere in the motion, not only in gaps.)
     let raw = |t| RestoreOptions {
         smooth_sigma: 0.0,
         transition: t,
+        foot_lock: false,
         ..RestoreOptions::default()
     };
     let mut checked = 0;
@@ -149,16 +151,26 @@ fn network_transitions_keep_the_pose_contract_and_the_speed_of_real_motion() {
     let p999 = speeds[(speeds.len() as f64 * 0.999) as usize];
     let found = plans(&blob, start, end, frames as u32);
     assert!(found.iter().any(|p| p.jumps() > 0), "a path with a jump");
-    for (r, plan) in found.iter().enumerate() {
-        let out = restore(
-            &blob,
-            plan,
-            start,
-            Some(end),
-            frames,
-            RestoreOptions::default(),
-        )
-        .unwrap();
+    // Foot locking holds a planted ankle and lets the swing catch up afterwards, so with
+    // it on (the default) an ankle may move a little faster than the data's p99.9: it is
+    // held to 1.1 times that; without it, to the p99.9 itself.
+    let runs = [
+        (RestoreOptions::default(), 1.1f32),
+        (
+            RestoreOptions {
+                foot_lock: false,
+                ..RestoreOptions::default()
+            },
+            1.0,
+        ),
+    ];
+    for (r, (plan, (options, slack))) in found
+        .iter()
+        .flat_map(|p| runs.iter().map(move |o| (p, *o)))
+        .enumerate()
+    {
+        let p999 = p999 * slack;
+        let out = restore(&blob, plan, start, Some(end), frames, options).unwrap();
         for q in 0..j {
             assert!(dist(out[q], start[q]) < 1e-3, "result {r}: start joint {q}");
         }

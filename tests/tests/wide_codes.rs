@@ -224,8 +224,15 @@ fn inconsistent_code_sections_are_errors() {
             "{cut} bytes cut"
         );
     }
+    // Missing: listed under a kind no reader looks for (a header of the same length, so
+    // the payload still starts where its checksum says; dropping the entry can move the
+    // aligned payload start).
     let mut h2 = h.clone();
-    h2.sections.retain(|s| s.kind != SectionKind::CLUSTER_CODES);
+    for s in h2.sections.iter_mut() {
+        if s.kind == SectionKind::CLUSTER_CODES {
+            s.kind = SectionKind(99);
+        }
+    }
     assert_eq!(
         Blob::open(&reassemble(bytes, h2, start)).err(),
         Some(BlobError::MissingSection {
