@@ -23,7 +23,7 @@
 //!    smoothstep weight (positions are mixed, so the ankle arrives at rest and leaves from
 //!    rest, no velocity jump). Between contacts closer than two blends the ankle goes from
 //!    one lock to the next by smoothstep plus the animated path's own bulge off its chord
-//!    (windowed by sin²): at rest on both locks, the swing's shape kept in between. The
+//!    (windowed by 16 f²(1 - f)²): at rest on both locks, the swing's shape kept in between. The
 //!    first and last frames are untouched.
 //! 4. **IK.** Hip fixed, the knee is solved analytically in the plane through the hip and
 //!    the ankle target that holds the animated knee's bend direction, both bone lengths kept
@@ -356,7 +356,8 @@ pub(crate) fn lock_leg(
                     if span < 2.0 * blend as f32 {
                         // Close contacts: from one lock to the next by smoothstep, plus
                         // the animated path's own bulge off its chord (windowed by
-                        // sin², zero with zero slope at both ends): at rest on each lock,
+                        // 16 f²(1 - f)², zero with zero slope at both ends, 1 halfway):
+                        // at rest on each lock,
                         // the swing's shape kept in between.
                         let (Some(xl), Some(xr)) =
                             (g0.checked_sub(1).and_then(|i| pos(out, i)), pos(out, t))
@@ -365,8 +366,8 @@ pub(crate) fn lock_leg(
                         };
                         let f = from_left / span;
                         let k = smoothstep(f);
-                        let sn = libm::sinf(core::f32::consts::PI * f);
-                        let bulge = sn * sn;
+                        let g = f * (1.0 - f);
+                        let bulge = 16.0 * g * g;
                         let dev = |a: f32, pl: f32, pr: f32| a - (pl + (pr - pl) * k);
                         (
                             [
