@@ -69,7 +69,7 @@ pub enum Command {
     /// Build a graph from the bundled CMU data and show what it can do.
     Demo(demo::DemoArgs),
     /// The paper's prediction, completion and pose-search tables on held-out data.
-    Eval(eval::EvalArgs),
+    Eval(Box<eval::EvalArgs>),
 }
 
 /// Runs the parsed command line.
@@ -83,6 +83,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
-        Command::Eval(a) => eval::run(a),
+        Command::Eval(a) => eval::run(*a),
     }
 }

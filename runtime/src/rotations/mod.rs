@@ -28,6 +28,12 @@
 //!
 //! No smoothing is applied to the rotations: with no jump and the natural frame count,
 //! the output is the database's rotations (up to the 48-bit quantization).
+//!
+//! **Not foot-locked.** The position restore's foot locking
+//! ([`RestoreOptions::foot_lock`](crate::restore::RestoreOptions::foot_lock)) is not applied
+//! here: hip and knee rotations are the restored clips', so with locking on the legs' FK
+//! differs from the locked positions by the lock's correction (measured in
+//! `tests/tests/rotations.rs`).
 
 pub mod quat;
 
