@@ -88,25 +88,40 @@ pub struct EvalArgs {
     /// pose-search: `qps-map`.
     #[arg(long, value_name = "PREFIX")]
     pub plots: Option<PathBuf>,
-    /// Completion: restore the graph's results without foot locking (the before/after
-    /// comparison of issue 6).
+    /// Completion and prediction: restore the graph's results without foot locking (the
+    /// before/after comparison of issue 6).
     #[arg(long)]
     pub no_foot_lock: bool,
-    /// Completion: foot-lock contact height (m above the rest height; default the runtime's).
+    /// Completion and prediction: foot-lock contact height (m above the rest height; default the runtime's).
     #[arg(long)]
     pub contact_height: Option<f32>,
-    /// Completion: foot-lock contact speed (m/s; default the runtime's).
+    /// Completion and prediction: foot-lock contact speed (m/s; default the runtime's).
     #[arg(long)]
     pub contact_speed: Option<f32>,
-    /// Completion: foot-lock blend frames (default the runtime's).
+    /// Completion and prediction: foot-lock blend frames (default the runtime's).
     #[arg(long)]
     pub lock_blend: Option<u16>,
-    /// Completion: foot-lock radius (m; default the runtime's).
+    /// Completion and prediction: foot-lock radius (m; default the runtime's).
     #[arg(long)]
     pub lock_radius: Option<f32>,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
+}
+
+impl EvalArgs {
+    /// Restore options for the graph's results: the runtime's, with the foot-lock flags.
+    fn restore_options(&self) -> mograph_runtime::restore::RestoreOptions {
+        let d = mograph_runtime::restore::RestoreOptions::default();
+        mograph_runtime::restore::RestoreOptions {
+            foot_lock: !self.no_foot_lock,
+            contact_height: self.contact_height.unwrap_or(d.contact_height),
+            contact_speed: self.contact_speed.unwrap_or(d.contact_speed),
+            lock_blend: self.lock_blend.unwrap_or(d.lock_blend),
+            lock_radius: self.lock_radius.unwrap_or(d.lock_radius),
+            ..d
+        }
+    }
 }
 
 /// Runs `mograph eval`.
@@ -266,6 +281,7 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     train_stride: a.train_stride,
                     max_jumps: 6,
                     sweep_jumps: a.jumps.clone(),
+                    restore: a.restore_options(),
                 },
             )
         }
@@ -288,17 +304,7 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     pairs: a.pairs,
                     long_jumps: 15,
                     foot_height: 0.025,
-                    restore: {
-                        let d = mograph_runtime::restore::RestoreOptions::default();
-                        mograph_runtime::restore::RestoreOptions {
-                            foot_lock: !a.no_foot_lock,
-                            contact_height: a.contact_height.unwrap_or(d.contact_height),
-                            contact_speed: a.contact_speed.unwrap_or(d.contact_speed),
-                            lock_blend: a.lock_blend.unwrap_or(d.lock_blend),
-                            lock_radius: a.lock_radius.unwrap_or(d.lock_radius),
-                            ..d
-                        }
-                    },
+                    restore: a.restore_options(),
                 },
                 net.as_deref(),
             )

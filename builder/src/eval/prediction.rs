@@ -31,6 +31,8 @@ pub struct PredictionProtocol {
     /// More jump limits to run the graph search with (APD and ADE as J varies, reported
     /// under `graph.jumps.J`); empty for the table alone.
     pub sweep_jumps: Vec<u8>,
+    /// Restore options of the graph's futures (foot locking on or off, etc.).
+    pub restore: mograph_runtime::restore::RestoreOptions,
 }
 
 /// A preset: rate, H, F.
@@ -150,8 +152,7 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
                     max_jumps: jumps,
                     ..Default::default()
                 };
-                let futures =
-                    query::predict(&blob, hist, f as u32, k, options, Default::default())?;
+                let futures = query::predict(&blob, hist, f as u32, k, options, p.restore)?;
                 let samples: Vec<Vec<f32>> = futures
                     .iter()
                     .map(|m| root_relative(&m.frames[j..], j))
@@ -255,6 +256,7 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
     }
     let mean_returned = returned as f64 / starts.len() as f64;
     report.set("graph", &["futures_returned"], mean_returned);
+    report.note("foot_lock", p.restore.foot_lock);
     report.note("windows", starts.len());
     report.note("windows_available", all.len());
     report.note("history", h);

@@ -117,7 +117,9 @@ pub(crate) fn two_bone_ik(
     } else {
         full
     };
-    let reach = reach.clamp(libm::fabsf(l1 - l2), full);
+    // max/min, not f32::clamp: its min <= max assertion would pull float formatting into
+    // the no_std build.
+    let reach = reach.max(libm::fabsf(l1 - l2)).min(full);
     if reach < 1e-6 {
         return unchanged;
     }
@@ -175,6 +177,9 @@ pub(crate) fn two_bone_ik(
 
 /// Locks every leg of `blob` in `out` (`frames` frames of `j` joints), using `scratch`
 /// (at least `frames` entries).
+// Not inlined: restore is reached from several C ABI entry points, and one copy of the
+// foot code is enough (the WASM module).
+#[inline(never)]
 pub(crate) fn lock_feet(
     blob: &Blob,
     out: &mut [[f32; 3]],
