@@ -251,6 +251,25 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
         }
         None => println!("  transition network: none (jumps are blended)"),
     }
+    let legs: Vec<String> = blob
+        .legs()
+        .iter()
+        .map(|l| {
+            let name = |j: u16| blob.joint_name(j as usize).unwrap_or("?").to_string();
+            format!(
+                "{} -> {} -> {} (rest height {:.3} m)",
+                name(l.hip),
+                name(l.knee),
+                name(l.ankle),
+                l.rest_height
+            )
+        })
+        .collect();
+    if legs.is_empty() {
+        println!("  foot locking: no leg chains (restore locks no feet)");
+    } else {
+        println!("  foot locking: {}", legs.join("; "));
+    }
     for (k, v) in &s.bytes_by_section {
         println!("    {k:<16} {v:>10}");
     }
