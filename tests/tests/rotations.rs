@@ -478,7 +478,7 @@ fn fk_gap(blob: &Blob, options: RestoreOptions, label: &str) -> (f32, f32, f32) 
 /// gaps are in the last frames, where positions fade to the end pose linearly and the
 /// rotations by slerp); with position smoothing off, mean 2 mm, 99th percentile 30 mm.
 /// With foot locking on (the default) the legs differ by the lock's correction as well:
-/// mean 15 mm, 99th percentile 140 mm, max 280 mm here.
+/// mean 14 mm, 99th percentile 131 mm, max 277 mm here.
 #[test]
 fn forward_kinematics_of_the_rotations_matches_the_positions() {
     let bytes = graph_with_rotations();
