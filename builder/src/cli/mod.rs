@@ -26,9 +26,10 @@ pub enum TransitionArg {
 }
 
 impl TransitionArg {
-    /// Restore options with this transition.
-    pub fn restore_options(self) -> RestoreOptions {
+    /// Restore options with this transition, foot locking on unless `no_foot_lock`.
+    pub fn restore_options(self, no_foot_lock: bool) -> RestoreOptions {
         RestoreOptions {
+            foot_lock: !no_foot_lock,
             transition: match self {
                 TransitionArg::Auto => Transition::Auto,
                 TransitionArg::Network => Transition::Network,
@@ -68,7 +69,7 @@ pub enum Command {
     /// Build a graph from the bundled CMU data and show what it can do.
     Demo(demo::DemoArgs),
     /// The paper's prediction, completion and pose-search tables on held-out data.
-    Eval(eval::EvalArgs),
+    Eval(Box<eval::EvalArgs>),
 }
 
 /// Runs the parsed command line.
@@ -82,6 +83,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
-        Command::Eval(a) => eval::run(a),
+        Command::Eval(a) => eval::run(*a),
     }
 }

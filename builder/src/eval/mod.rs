@@ -378,6 +378,7 @@ mod tests {
                 train_stride: 15,
                 max_jumps: 4,
                 sweep_jumps: vec![0, 2],
+                restore: Default::default(),
             },
         )
         .unwrap();
@@ -414,6 +415,7 @@ mod tests {
                 pairs: 4,
                 long_jumps: 6,
                 foot_height: 0.025,
+                restore: Default::default(),
             },
             None,
         )
