@@ -106,3 +106,34 @@ fn rotations_blob(transition: pipeline::NetSource) -> Vec<u8> {
     };
     pipeline::build(&inputs, &opts).expect("build").blob
 }
+
+/// Up to `k` completion paths between two poses by exact pose search and J = 4 (the
+/// restore tests' set-up; at least one usually jumps).
+pub fn exact_completions(
+    blob: &mograph_runtime::Blob,
+    start: &[[f32; 3]],
+    end: &[[f32; 3]],
+    frames: u32,
+    k: usize,
+) -> Vec<mograph_runtime::search::PathPlan> {
+    use mograph_runtime::search::{CompletionJob, CompletionOptions, PathPlan, SearchMode};
+    let options = CompletionOptions {
+        max_jumps: 4,
+        search: SearchMode::Exact,
+        ..Default::default()
+    };
+    let mut arena = vec![0u8; CompletionJob::arena_bytes(blob, &options)];
+    let mut plans = vec![PathPlan::default(); k];
+    let n = CompletionJob {
+        blob,
+        start,
+        end,
+        frames,
+        options,
+        out: &mut plans,
+    }
+    .run(&mut mograph_runtime::Arena::new(&mut arena))
+    .unwrap();
+    plans.truncate(n);
+    plans
+}

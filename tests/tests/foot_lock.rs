@@ -6,9 +6,9 @@
 use mograph::eval::metrics::foot_skating;
 use mograph_runtime::blob::{align_up, Header, SectionKind, PREFIX_LEN};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
-use mograph_runtime::search::{CompletionJob, CompletionOptions, PathPlan, SearchMode};
+use mograph_runtime::search::PathPlan;
 use mograph_runtime::{Arena, Blob, BlobError};
-use mograph_tests::{dist, graph_without_held_out, held_out_take};
+use mograph_tests::{dist, exact_completions, graph_without_held_out, held_out_take};
 
 fn split(bytes: &[u8]) -> (Header, usize) {
     let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
@@ -31,25 +31,9 @@ fn reassemble(bytes: &[u8], mut header: Header, payload_start: usize) -> Option<
     Some(out)
 }
 
+/// The exact-search completions the tests restore (see [`exact_completions`]).
 fn completions(blob: &Blob, start: &[[f32; 3]], end: &[[f32; 3]], frames: u32) -> Vec<PathPlan> {
-    let options = CompletionOptions {
-        max_jumps: 4,
-        search: SearchMode::Exact,
-        ..Default::default()
-    };
-    let mut arena = vec![0u8; CompletionJob::arena_bytes(blob, &options)];
-    let mut plans = [PathPlan::default(); 6];
-    let n = CompletionJob {
-        blob,
-        start,
-        end,
-        frames,
-        options,
-        out: &mut plans,
-    }
-    .run(&mut Arena::new(&mut arena))
-    .unwrap();
-    plans[..n].to_vec()
+    exact_completions(blob, start, end, frames, 6)
 }
 
 fn restore(

@@ -3,30 +3,13 @@
 //! baseline; a blob without a network refuses `Transition::Network`.
 
 use mograph_runtime::restore::{RestoreJob, RestoreOptions, Transition};
-use mograph_runtime::search::{CompletionJob, CompletionOptions, PathPlan, SearchMode};
+use mograph_runtime::search::PathPlan;
 use mograph_runtime::{Arena, Blob, Error};
 use mograph_tests::*;
 
-/// Completion paths between two poses of the held-out take (at least one with a jump).
+/// The exact-search completions the tests restore (see [`exact_completions`]).
 fn plans(blob: &Blob, start: &[[f32; 3]], end: &[[f32; 3]], frames: u32) -> Vec<PathPlan> {
-    let options = CompletionOptions {
-        max_jumps: 4,
-        search: SearchMode::Exact,
-        ..Default::default()
-    };
-    let mut arena = vec![0u8; CompletionJob::arena_bytes(blob, &options)];
-    let mut plans = [PathPlan::default(); 8];
-    let found = CompletionJob {
-        blob,
-        start,
-        end,
-        frames,
-        options,
-        out: &mut plans,
-    }
-    .run(&mut Arena::new(&mut arena))
-    .unwrap();
-    plans[..found].to_vec()
+    exact_completions(blob, start, end, frames, 8)
 }
 
 fn restore(
