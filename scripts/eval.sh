@@ -30,6 +30,12 @@ cmu=$DATA/cmu-expmap-dmgnn/train
 find "$cmu" -name '*.txt.gz' | sort > "$OUT/cmu-all.txt"
 grep -E '_5\.txt\.gz$|directing_traffic_4\.txt\.gz$' "$OUT/cmu-all.txt" > "$OUT/cmu-test.txt"
 grep -vE '_5\.txt\.gz$|directing_traffic_4\.txt\.gz$' "$OUT/cmu-all.txt" > "$OUT/cmu-train.txt"
+# Validation splits cut from the training parts only, for choosing defaults
+# (builder/examples/foot_diag.rs); no table below uses them.
+grep '_4\.txt' "$OUT/cmu-train.txt" > "$OUT/cmu-val-test.txt"
+grep -v '_4\.txt' "$OUT/cmu-train.txt" > "$OUT/cmu-val-train.txt"
+awk 'NR % 4 == 1' "$OUT/bn-train.txt" > "$OUT/bn-val-test.txt"
+awk 'NR % 4 != 1' "$OUT/bn-train.txt" > "$OUT/bn-val-train.txt"
 
 net_args=()
 if [ -f "$NET" ]; then net_args=(--transition-net "$NET"); fi

@@ -3,6 +3,11 @@
 //! `cargo run --release -p mograph --no-default-features --example foot_diag -- \
 //!    @out/eval/bn-train.txt @out/eval/bn-test.txt [seconds...]`
 //!
+//! Choose restore defaults on a validation split cut from a training list (for example
+//! `out/eval/cmu-val-train.txt` / `cmu-val-test.txt`, the `_4` takes of `cmu-train.txt`, both
+//! written by `scripts/eval.sh`),
+//! never on the test lists.
+//!
 //! Draws the same long-completion pairs as `mograph eval completion` (same seed), completes
 //! them with several restore options, and splits each result's foot skating (the eval's
 //! metric: ankle horizontal speed while within 2.5 cm of its rest height) by where the frame
@@ -62,10 +67,11 @@ fn main() -> anyhow::Result<()> {
                 ..d
             },
         ),
+        ("default".into(), d),
         (
-            "blend 10".into(),
+            "height 0.025".into(),
             RestoreOptions {
-                lock_blend: 10,
+                contact_height: 0.025,
                 ..d
             },
         ),
@@ -104,6 +110,7 @@ fn main() -> anyhow::Result<()> {
             let (mut n_steps, mut found, mut total) = (0usize, 0usize, 0.0f64);
             let (mut leg_ratio, mut nleg) = (0.0f64, 0usize);
             let mut by_speed = [0.0f64; 4];
+            let mut band = 0.0f64;
             let mut disp: Vec<f32> = Vec::new();
             let mut jerk_on = vec![0.0f64; j];
             let mut jerk_off = vec![0.0f64; j];
@@ -208,6 +215,10 @@ fn main() -> anyhow::Result<()> {
                                 3
                             };
                             by_speed[b] += v;
+                            // Low for the metric but above the lock's contact height.
+                            if x[1].min(y[1]) - floor[fi] >= ro.contact_height {
+                                band += v;
+                            }
                             if tt < 10.0 || (len as f64 - 1.0 - tt) < 10.0 {
                                 fades += v;
                             } else if dj <= 12.0 {
@@ -275,11 +286,12 @@ fn main() -> anyhow::Result<()> {
                 touched
             );
             println!(
-                "              by speed <0.2 {:.3}, 0.2-0.5 {:.3}, 0.5-1 {:.3}, >1 m/s {:.3}",
+                "              by speed <0.2 {:.3}, 0.2-0.5 {:.3}, 0.5-1 {:.3}, >1 m/s {:.3}; above contact height {:.3}",
                 by_speed[0] / n,
                 by_speed[1] / n,
                 by_speed[2] / n,
-                by_speed[3] / n
+                by_speed[3] / n,
+                band / n
             );
         }
     }

@@ -279,12 +279,13 @@ pub(crate) fn lock_leg(
             continue;
         }
         let mean = scale(sum, 1.0 / n as f32);
-        let near = |out: &[[f32; 3]], u: usize, l: [f32; 3]| {
+        let near_within = |out: &[[f32; 3]], u: usize, l: [f32; 3], r: f32| {
             pos(out, u).is_some_and(|a| {
                 let (dx, dz) = (a[0] - l[0], a[2] - l[2]);
-                libm::sqrtf(dx * dx + dz * dz) <= p.radius
+                libm::sqrtf(dx * dx + dz * dz) <= r
             })
         };
+        let near = |out: &[[f32; 3]], u: usize, l: [f32; 3]| near_within(out, u, l, p.radius);
         // Grow over the down frames around the core that stay near the plant: the
         // touch-down slide before it and the roll-off after it (absorbing later cores
         // that are near too).
@@ -303,7 +304,7 @@ pub(crate) fn lock_leg(
         if s > e {
             continue;
         }
-        let lock_at = |u: usize| -> [f32; 3] {
+        let lock_at = |s: usize, e: usize, u: usize| -> [f32; 3] {
             match (s == 0, e == last) {
                 // Held over the whole motion: drift from the first frame's position to
                 // the last's, so both ends stay exact.
@@ -316,11 +317,37 @@ pub(crate) fn lock_leg(
                 (false, false) => mean,
             }
         };
+        // A contact holding the first (last) frame keeps the exact pose's foot, which may
+        // stand farther from the database's than a slide would (a wider stance fading
+        // out): twice the radius, so that stance stays until the foot lifts.
+        let holds = |out: &[[f32; 3]], s: usize, e: usize| {
+            let r = if s == 0 || e == last {
+                2.0 * p.radius
+            } else {
+                p.radius
+            };
+            (s..=e).all(|u| near_within(out, u, lock_at(s, e, u), r))
+        };
+        // A contact that stops short of the first (last) frame by less than a blend, the
+        // foot down all the way, is held to that frame: its lock is then where the exact
+        // start (end) pose puts the foot. Otherwise the foot would have to get from the
+        // lock back onto the exact pose in the frames left, a snap of several m/s.
+        let (mut s, mut e) = (s, e);
+        let to_end = e < last && last.saturating_sub(e) < blend && (e..=last).all(|u| down(out, u));
+        let to_start = s > 0 && free_from == 0 && s < blend && (0..=s).all(|u| down(out, u));
+        if to_end || to_start {
+            let (s2, e2) = (if to_start { 0 } else { s }, if to_end { last } else { e });
+            if holds(out, s2, e2) {
+                (s, e) = (s2, e2);
+                t = e.saturating_add(1);
+            }
+        }
         // A core that slides past the radius (or an end the lock cannot hold) is a
         // deliberate slide: left as animated.
-        if (s..=e).any(|u| !near(out, u, lock_at(u))) {
+        if !holds(out, s, e) {
             continue;
         }
+        let lock_at = |u: usize| lock_at(s, e, u);
         for u in s..=e {
             if let (Some(a), Some(c)) = (pos(out, u), corr.get_mut(u)) {
                 let l = lock_at(u);
@@ -652,6 +679,59 @@ mod tests {
         assert_eq!(&out[..4], &orig[..4]);
         for t in 0..=12 {
             assert!((out[t * 4 + 2][0] - orig[2][0]).abs() < 1e-5, "{t}");
+        }
+    }
+
+    #[test]
+    fn a_contact_just_short_of_the_last_frame_is_held_to_it() {
+        // Lifted for frames 0..5, then down; the last frames slide fast onto where the
+        // exact end pose puts the foot (an end fade), farther than the radius.
+        let frames = 30;
+        let fade = [0.03, 0.07, 0.11, 0.15, 0.17];
+        let mut out = Vec::new();
+        for t in 0..frames {
+            let x = if t >= 25 { fade[t - 25] } else { 0.0 };
+            let y = if t < 5 { 0.3 } else { 0.1 };
+            out.push([0.0, 1.0, 0.0]);
+            out.push([0.0, 0.55, 0.2]);
+            out.push([x, y, 0.0]);
+            out.push([x, 0.02, 0.15]);
+        }
+        let orig = out.clone();
+        let mut scratch = vec![[0.0f32; 3]; frames];
+        lock_leg(
+            &mut out,
+            4,
+            frames,
+            &leg_of_four(),
+            &[false, false, false, true],
+            &LockParams {
+                radius: 0.1,
+                ..params()
+            },
+            &mut scratch,
+        );
+        assert_eq!(&out[(frames - 1) * 4..], &orig[(frames - 1) * 4..]);
+        // Held where the end pose stands from touch-down on: no snap at the end.
+        for t in 5..frames {
+            assert!(
+                (out[t * 4 + 2][0] - 0.17).abs() < 1e-4,
+                "{t}: {:?}",
+                out[t * 4 + 2]
+            );
+        }
+        for t in 20..frames {
+            let step = (out[t * 4 + 2][0] - out[(t - 1) * 4 + 2][0]).abs();
+            assert!(step < 1e-4, "{t}: {step}");
+        }
+    }
+
+    fn leg_of_four() -> LegChain {
+        LegChain {
+            hip: 0,
+            knee: 1,
+            ankle: 2,
+            rest_height: 0.1,
         }
     }
 }

@@ -82,7 +82,7 @@ impl Default for RestoreOptions {
             smooth_radius: 5,
             transition: Transition::Auto,
             foot_lock: true,
-            contact_height: 0.02,
+            contact_height: 0.025,
             contact_speed: 0.5,
             lock_blend: 10,
             lock_radius: 0.2,

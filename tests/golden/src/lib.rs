@@ -472,7 +472,7 @@ pub const RESTORE_OPTS: RestoreOpts = RestoreOpts {
     smooth_radius: 5,
     transition: TransitionOpt::Auto,
     foot_lock: true,
-    contact_height: 0.02,
+    contact_height: 0.025,
     contact_speed: 0.5,
     lock_blend: 10,
     lock_radius: 0.2,
