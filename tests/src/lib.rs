@@ -3,6 +3,7 @@
 
 use mograph::ingest::{self, canonical, LoadOptions};
 use mograph::pipeline::{self, BuildOptions};
+use mograph_runtime::blob::{align_up, Header, PREFIX_LEN};
 use std::path::PathBuf;
 
 /// The bundled CMU BVH folder.
@@ -136,4 +137,44 @@ pub fn exact_completions(
     .unwrap();
     plans.truncate(n);
     plans
+}
+
+/// A blob's decoded header and where its payload starts.
+pub fn split(bytes: &[u8]) -> (Header, usize) {
+    let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let header: Header = postcard::from_bytes(&bytes[PREFIX_LEN..PREFIX_LEN + hl]).unwrap();
+    (header, align_up(PREFIX_LEN + hl).unwrap())
+}
+
+/// `bytes` with `header` re-encoded in front of its payload (which starts at
+/// `payload_start`) and both checksums fixed, so that validation past the checksums is
+/// what a test reaches. `None` if the new header does not fit before the payload.
+///
+/// A header that encodes shorter (a smaller count's varint) can end before an earlier
+/// alignment boundary, and a reader then starts the payload there. Where the boundary
+/// falls depends on the header's length, which depends on the take names stored in the
+/// blob and so on the checkout's path: the bytes between the header and the old payload
+/// start are zeroed and the payload checksum covers them, whichever case a path gives.
+pub fn reassemble(bytes: &[u8], mut header: Header, payload_start: usize) -> Option<Vec<u8>> {
+    let mut out = bytes.to_vec();
+    // The checksum is in the header, so its own varint length can move the start again:
+    // a few rounds settle it.
+    for _ in 0..8 {
+        let enc = postcard::to_allocvec(&header).ok()?;
+        let end = PREFIX_LEN.checked_add(enc.len())?;
+        let start = align_up(end)?;
+        if start > payload_start {
+            return None;
+        }
+        out[PREFIX_LEN..payload_start].fill(0);
+        out[PREFIX_LEN..end].copy_from_slice(&enc);
+        out[12..16].copy_from_slice(&(enc.len() as u32).to_le_bytes());
+        out[16..20].copy_from_slice(&crc32fast::hash(&enc).to_le_bytes());
+        let crc = crc32fast::hash(&out[start..]);
+        if crc == header.payload_crc {
+            return Some(out);
+        }
+        header.payload_crc = crc;
+    }
+    None
 }

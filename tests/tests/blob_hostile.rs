@@ -1,8 +1,8 @@
 //! Property tests: hostile and corrupted blobs are errors, never panics or bad reads.
 
 use mograph::blob::tiny_example;
-use mograph_runtime::blob::{align_up, Header, PREFIX_LEN};
 use mograph_runtime::Blob;
+use mograph_tests::{reassemble, split};
 use proptest::prelude::*;
 
 /// Touches every accessor of an opened blob so a bad view would show up as a panic.
@@ -83,27 +83,6 @@ fn exercise(blob: &Blob) {
             }
         }
     }
-}
-
-fn split(bytes: &[u8]) -> (Header, usize) {
-    let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let header: Header = postcard::from_bytes(&bytes[PREFIX_LEN..PREFIX_LEN + hl]).unwrap();
-    (header, align_up(PREFIX_LEN + hl).unwrap())
-}
-
-/// Re-encodes `header` in front of `bytes`' payload with both checksums fixed up, so that
-/// validation past the checksums is what gets tested. `None` if the header no longer fits.
-fn reassemble(bytes: &[u8], mut header: Header, payload_start: usize) -> Option<Vec<u8>> {
-    header.payload_crc = crc32fast::hash(&bytes[payload_start..]);
-    let enc = postcard::to_allocvec(&header).ok()?;
-    if align_up(PREFIX_LEN + enc.len())? > payload_start {
-        return None;
-    }
-    let mut out = bytes.to_vec();
-    out[12..16].copy_from_slice(&(enc.len() as u32).to_le_bytes());
-    out[16..20].copy_from_slice(&crc32fast::hash(&enc).to_le_bytes());
-    out[PREFIX_LEN..PREFIX_LEN + enc.len()].copy_from_slice(&enc);
-    Some(out)
 }
 
 #[test]

@@ -4,32 +4,12 @@
 //! and bone lengths stay within 1%.
 
 use mograph::eval::metrics::foot_skating;
-use mograph_runtime::blob::{align_up, Header, SectionKind, PREFIX_LEN};
+use mograph_runtime::blob::SectionKind;
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::search::PathPlan;
 use mograph_runtime::{Arena, Blob, BlobError};
 use mograph_tests::{dist, exact_completions, graph_without_held_out, held_out_take};
-
-fn split(bytes: &[u8]) -> (Header, usize) {
-    let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let header: Header = postcard::from_bytes(&bytes[PREFIX_LEN..PREFIX_LEN + hl]).unwrap();
-    (header, align_up(PREFIX_LEN + hl).unwrap())
-}
-
-/// `bytes` with `header` re-encoded in front and both checksums fixed (`None` when the
-/// header's length moves the aligned payload start).
-fn reassemble(bytes: &[u8], mut header: Header, payload_start: usize) -> Option<Vec<u8>> {
-    header.payload_crc = crc32fast::hash(&bytes[payload_start..]);
-    let enc = postcard::to_allocvec(&header).ok()?;
-    if align_up(PREFIX_LEN + enc.len())? != payload_start {
-        return None;
-    }
-    let mut out = bytes.to_vec();
-    out[12..16].copy_from_slice(&(enc.len() as u32).to_le_bytes());
-    out[16..20].copy_from_slice(&crc32fast::hash(&enc).to_le_bytes());
-    out[PREFIX_LEN..PREFIX_LEN + enc.len()].copy_from_slice(&enc);
-    Some(out)
-}
+use mograph_tests::{reassemble, split};
 
 /// The exact-search completions the tests restore (see [`exact_completions`]).
 fn completions(blob: &Blob, start: &[[f32; 3]], end: &[[f32; 3]], frames: u32) -> Vec<PathPlan> {

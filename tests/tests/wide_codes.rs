@@ -4,12 +4,16 @@
 
 use mograph::index::IndexOptions;
 use mograph::pipeline::{self, BuildOptions};
-use mograph_runtime::blob::{
-    align_up, code_mask, hamming, Code, Header, SectionKind, MAX_CODE_WORDS, PREFIX_LEN,
-};
+use mograph_runtime::blob::{code_mask, hamming, Code, Header, SectionKind, MAX_CODE_WORDS};
 use mograph_runtime::search::{PoseMatch, PoseSearchJob, SearchMode};
 use mograph_runtime::{Arena, Blob, BlobError};
+use mograph_tests::split;
 use std::path::PathBuf;
+
+/// [`mograph_tests::reassemble`]; every header edit here fits before the payload.
+fn reassemble(bytes: &[u8], header: Header, payload_start: usize) -> Vec<u8> {
+    mograph_tests::reassemble(bytes, header, payload_start).expect("header fits")
+}
 
 /// The bundled takes except the held-out one, at 15 fps, with a `bits`-bit index.
 fn build(bits: usize) -> Vec<u8> {
@@ -136,24 +140,6 @@ fn ninety_six_bit_index_ranks_like_brute_force() {
     // Measured 0.735 and 0.605: the second word's bits help the ranking.
     assert!(t96 > 0.6, "96-bit recall@10 with 20 re-ranked {t96}");
     assert!(t96 + 0.05 > t48, "96 bits {t96} vs 48 bits {t48}");
-}
-
-fn split(bytes: &[u8]) -> (Header, usize) {
-    let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let header: Header = postcard::from_bytes(&bytes[PREFIX_LEN..PREFIX_LEN + hl]).unwrap();
-    (header, align_up(PREFIX_LEN + hl).unwrap())
-}
-
-/// `header` in front of `bytes`' payload with both checksums fixed up.
-fn reassemble(bytes: &[u8], mut header: Header, payload_start: usize) -> Vec<u8> {
-    header.payload_crc = crc32fast::hash(&bytes[payload_start..]);
-    let enc = postcard::to_allocvec(&header).unwrap();
-    assert!(align_up(PREFIX_LEN + enc.len()).unwrap() <= payload_start);
-    let mut out = bytes.to_vec();
-    out[12..16].copy_from_slice(&(enc.len() as u32).to_le_bytes());
-    out[16..20].copy_from_slice(&crc32fast::hash(&enc).to_le_bytes());
-    out[PREFIX_LEN..PREFIX_LEN + enc.len()].copy_from_slice(&enc);
-    out
 }
 
 #[test]
