@@ -150,31 +150,30 @@ pub fn split(bytes: &[u8]) -> (Header, usize) {
 /// `payload_start`) and both checksums fixed, so that validation past the checksums is
 /// what a test reaches. `None` if the new header does not fit before the payload.
 ///
-/// A header that encodes shorter (a smaller count's varint) can end before an earlier
-/// alignment boundary, and a reader then starts the payload there. Where the boundary
-/// falls depends on the header's length, which depends on the take names stored in the
-/// blob and so on the checkout's path: the bytes between the header and the old payload
-/// start are zeroed and the payload checksum covers them, whichever case a path gives.
+/// A header that encodes shorter (a smaller count's varint) could end before an earlier
+/// alignment boundary, and a reader would then start the payload there. Whether it does
+/// depends on the header's length, which depends on the take names stored in the blob and
+/// so on the checkout's path. So the zero padding up to the old payload start is declared
+/// part of the header (postcard reads the header and ignores bytes after it): the payload
+/// stays where it is, whatever the path.
 pub fn reassemble(bytes: &[u8], mut header: Header, payload_start: usize) -> Option<Vec<u8>> {
-    let mut out = bytes.to_vec();
-    // The checksum is in the header, so its own varint length can move the start again:
-    // a few rounds settle it.
-    for _ in 0..8 {
-        let enc = postcard::to_allocvec(&header).ok()?;
-        let end = PREFIX_LEN.checked_add(enc.len())?;
-        let start = align_up(end)?;
-        if start > payload_start {
-            return None;
-        }
-        out[PREFIX_LEN..payload_start].fill(0);
-        out[PREFIX_LEN..end].copy_from_slice(&enc);
-        out[12..16].copy_from_slice(&(enc.len() as u32).to_le_bytes());
-        out[16..20].copy_from_slice(&crc32fast::hash(&enc).to_le_bytes());
-        let crc = crc32fast::hash(&out[start..]);
-        if crc == header.payload_crc {
-            return Some(out);
-        }
-        header.payload_crc = crc;
+    header.payload_crc = crc32fast::hash(bytes.get(payload_start..)?);
+    let enc = postcard::to_allocvec(&header).ok()?;
+    let end = PREFIX_LEN.checked_add(enc.len())?;
+    if align_up(end)? > payload_start {
+        return None;
     }
-    None
+    let mut out = bytes.to_vec();
+    out[PREFIX_LEN..payload_start].fill(0);
+    out[PREFIX_LEN..end].copy_from_slice(&enc);
+    let header_len = if align_up(end)? == payload_start {
+        enc.len()
+    } else {
+        payload_start - PREFIX_LEN
+    };
+    let declared = &out[PREFIX_LEN..PREFIX_LEN + header_len];
+    let crc = crc32fast::hash(declared);
+    out[12..16].copy_from_slice(&(header_len as u32).to_le_bytes());
+    out[16..20].copy_from_slice(&crc.to_le_bytes());
+    Some(out)
 }
