@@ -15,8 +15,11 @@
 //!    is held step by step. Contacts keep at least half a blend of frames between them.
 //! 2. **Lock position.** The ankle keeps one horizontal position for the whole contact: the
 //!    mean of its core; a contact that holds the first (last) frame keeps the first (last)
-//!    frame's position instead, so the exact start and end poses stay exact. Its height
-//!    stays as animated. A core that itself slides farther than the radius (a deliberate
+//!    frame's position instead, so the exact start and end poses stay exact (it may be up
+//!    to twice the radius from the animated foot: the exact pose's stance is kept until
+//!    the foot lifts), and a contact that stops less than a blend short of the first
+//!    (last) frame, the foot down all the way, is held to it rather than blending off in
+//!    the frames left. Its height stays as animated. A core that itself slides farther than the radius (a deliberate
 //!    slide, a pivot) is left alone, as engines unlock a foot that strays.
 //! 3. **Blend.** Over [`lock_blend`](super::RestoreOptions::lock_blend) frames before and
 //!    after each contact the ankle goes from its animated path to the lock position with a
