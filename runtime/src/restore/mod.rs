@@ -18,7 +18,7 @@
 //!    first and last `blend` frames. Without an end pose (prediction) the start offset's
 //!    part relative to the root is instead kept for the whole motion, turned with its
 //!    heading: the observed pose's own way of standing carries on.
-//! 7. Foot locking ([`feet`]): feet that are down and slow are held at one horizontal
+//! 7. Foot locking (`feet.rs`): feet that are down and slow are held at one horizontal
 //!    position through each contact, the correction blended in and out, legs fixed by
 //!    two-bone IK (on by default; [`RestoreOptions::foot_lock`], needs the blob's leg chains).
 
