@@ -557,12 +557,7 @@ mod tests {
     #[test]
     fn a_sliding_planted_foot_is_locked() {
         let frames = 41;
-        let leg = LegChain {
-            hip: 0,
-            knee: 1,
-            ankle: 2,
-            rest_height: 0.1,
-        };
+        let leg = leg_of_four();
         let mut out = sliding(frames);
         let orig = out.clone();
         let mut scratch = vec![[0.0f32; 3]; frames];
@@ -604,12 +599,7 @@ mod tests {
     #[test]
     fn fast_or_high_feet_and_far_locks_are_left_alone() {
         let frames = 41;
-        let leg = LegChain {
-            hip: 0,
-            knee: 1,
-            ankle: 2,
-            rest_height: 0.1,
-        };
+        let leg = leg_of_four();
         let below = [false, false, false, true];
         let mut scratch = vec![[0.0f32; 3]; frames];
         // A contact that would need more than the radius.
@@ -653,12 +643,7 @@ mod tests {
     #[test]
     fn a_contact_on_the_first_frame_keeps_the_start() {
         let frames = 20;
-        let leg = LegChain {
-            hip: 0,
-            knee: 1,
-            ankle: 2,
-            rest_height: 0.1,
-        };
+        let leg = leg_of_four();
         // Planted from frame 0 to 12, sliding slowly.
         let mut out = Vec::new();
         for t in 0..frames {
