@@ -26,6 +26,9 @@ pub struct BuildOptions {
     /// Source-skeleton rotations in the blob: `Some(true)` required, `Some(false)` left
     /// out, `None` kept when every source has them on one shared hierarchy.
     pub rotations: Option<bool>,
+    /// Keep every take at the height it was recorded at, instead of moving each onto one
+    /// floor ([`ingest::floor`]).
+    pub keep_heights: bool,
 }
 
 /// Where the blob's transition network comes from (restore blends jumps without one).
@@ -71,6 +74,7 @@ impl Default for BuildOptions {
             index: Some(IndexOptions::default()),
             transition: NetSource::None,
             rotations: None,
+            keep_heights: false,
         }
     }
 }
@@ -213,8 +217,13 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
     let mut bad = scan.errors;
     let mut motions = Vec::with_capacity(scan.motions.len());
     let mut sources = Vec::with_capacity(scan.motions.len());
-    for m in &scan.motions {
-        match canonical::to_canonical(m) {
+    for mut m in scan.motions {
+        let c = if opts.keep_heights {
+            canonical::to_canonical(&m)
+        } else {
+            ingest::floor::to_canonical_on_floor(&mut m)
+        };
+        match c {
             Ok(c) => {
                 motions.push(c);
                 sources.push(m);
@@ -267,7 +276,7 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
     let mut positions = Vec::new();
     let mut sequences = Vec::new();
     let mut kept = Vec::new();
-    for (m, src) in motions.into_iter().zip(sources) {
+    for (m, src) in motions.into_iter().zip(&sources) {
         if m.frames() == 0 {
             continue;
         }

@@ -37,19 +37,22 @@ impl std::str::FromStr for FrameRef {
     }
 }
 
-/// Loads a motion file as canonical positions at `fps` (frame-major, 17 joints).
+/// Loads a motion file as canonical positions at `fps` (frame-major, 17 joints), moved onto
+/// the common floor ([`ingest::floor`]).
 pub fn load_canonical(path: &Path, fps: f32) -> anyhow::Result<Vec<[f32; 3]>> {
     if !path.exists() {
         bail!("{}: no such file", path.display());
     }
-    let m = ingest::load_file(
+    let mut m = ingest::load_file(
         path,
         &LoadOptions {
             fps: Some(fps),
             ..Default::default()
         },
     )?;
-    Ok(canonical::to_canonical(&m)?.positions)
+    // On the floor the default build puts its takes on, so a database frame read back
+    // from its file is the pose the blob holds.
+    Ok(ingest::floor::to_canonical_on_floor(&mut m)?.positions)
 }
 
 /// `count` frames ending at `r.frame` (clamped at the start of the file).

@@ -182,7 +182,7 @@ fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
     );
     assert_eq!(blender_layout(&text), (31, 96, 91));
     let back = ingest::bvh::parse(Path::new("round_trip.bvh"), &text).expect("our parser reads it");
-    let orig = ingest::load_file(
+    let mut orig = ingest::load_file(
         &bundled().join("131_01.bvh"),
         &LoadOptions {
             fps: Some(30.0),
@@ -190,6 +190,8 @@ fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
         },
     )
     .unwrap();
+    // The blob holds the take moved onto the common floor.
+    ingest::floor::to_canonical_on_floor(&mut orig).unwrap();
     assert_eq!(back.skeleton.names, orig.skeleton.names);
     assert_eq!(back.skeleton.parents, orig.skeleton.parents);
     assert_eq!(
@@ -615,7 +617,8 @@ fn bandai_namco_round_trip_and_fk() {
     let text = write_bvh(&BvhSkeleton::from_blob(rot.skeleton()), blob.fps(), q, tr);
     assert_eq!(blender_layout(&text), (22, 132, 61));
     let back = ingest::bvh::parse(Path::new("bn.bvh"), &text).unwrap();
-    let orig = ingest::load_file(&same[0], &opts).unwrap();
+    let mut orig = ingest::load_file(&same[0], &opts).unwrap();
+    ingest::floor::to_canonical_on_floor(&mut orig).unwrap();
     let n = orig.skeleton.len();
     let (mut worst_angle, mut worst_pos) = (0.0f64, 0.0f32);
     for f in 0..61 {

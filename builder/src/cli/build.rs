@@ -71,6 +71,10 @@ pub struct BuildArgs {
     /// Leave out the rotations section.
     #[arg(long)]
     pub no_rotations: bool,
+    /// Keep each take at the height it was recorded at (default: every take is raised or
+    /// lowered so its standing ankles are 10 cm up; see the README, "One floor").
+    #[arg(long)]
+    pub keep_heights: bool,
 }
 
 impl BuildArgs {
@@ -108,6 +112,7 @@ impl BuildArgs {
                 (_, true) => Some(false),
                 _ => None,
             },
+            keep_heights: self.keep_heights,
         }
     }
 }

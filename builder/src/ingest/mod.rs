@@ -10,6 +10,7 @@ pub mod bvh;
 pub mod canonical;
 pub mod deepmimic;
 pub mod expmap;
+pub mod floor;
 pub mod resample;
 pub mod scan;
 pub mod skeleton;
