@@ -63,3 +63,39 @@ fn poses_read_back_within_the_quantization_step() {
         .sum();
     assert!(sections <= s["bytes"].as_u64().unwrap());
 }
+
+/// Every bundled take stands on one floor in the database, and `keep_heights` keeps the
+/// heights the files recorded (which differ by several centimetres between takes).
+#[test]
+fn takes_are_moved_onto_one_floor_unless_heights_are_kept() {
+    use mograph::ingest::floor::ANKLE_FLOOR_HEIGHT;
+    let levels = |keep_heights: bool| -> Vec<f32> {
+        let opts = BuildOptions {
+            fps: Some(30.0),
+            keep_heights,
+            ..Default::default()
+        };
+        let db = pipeline::load(&[mograph_tests::bundled()], &opts).unwrap();
+        let (ankle_r, ankle_l) = (3, 6);
+        // The floor level as `ingest::floor` defines it: 10th percentile of the lower ankle.
+        (0..db.sequences.len())
+            .map(|t| {
+                let mut low: Vec<f32> = db
+                    .take(t)
+                    .chunks_exact(db.joints)
+                    .map(|p| p[ankle_r][1].min(p[ankle_l][1]))
+                    .collect();
+                low.sort_by(|a, b| a.total_cmp(b));
+                low[(low.len() - 1) / 10]
+            })
+            .collect()
+    };
+    let recorded = levels(true);
+    let spread = |v: &[f32]| {
+        v.iter().cloned().fold(f32::MIN, f32::max) - v.iter().cloned().fold(f32::MAX, f32::min)
+    };
+    assert!(spread(&recorded) > 0.01, "recorded floors {recorded:?}");
+    for l in levels(false) {
+        assert!((l - ANKLE_FLOOR_HEIGHT).abs() < 1e-5, "{l}");
+    }
+}
