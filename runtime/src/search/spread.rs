@@ -12,9 +12,10 @@
 //!    a pick (more than `max_overlap` of its frames shared after the two part, see
 //!    [`PathPlan::overlap_after_branch`]).
 //! 3. Swaps (a bounded local search for the largest sum of pairwise distances): the pick
-//!    that adds least to the sum is replaced by a pool path that would add more, if that
-//!    path repeats no other pick at the rule the replaced pick was admitted under; at most
-//!    K swaps and [`SWAP_TRIES`] tries each per level.
+//!    that adds least to the sum (never the first, cheapest pick) is replaced by a pool
+//!    path that would add more, if that path repeats no other pick at the rule the
+//!    replaced pick was admitted under; at most K swaps and [`SWAP_TRIES`] tries each per
+//!    level.
 //! 4. Fill: while fewer than K are picked, the overlap rule is relaxed step by step,
 //!    from `max_overlap` to 1 in [`RELAX_STEPS`] steps; at each step the pool paths are
 //!    tried farthest first (as in 2), then the other finished paths of the levels so far,
@@ -332,11 +333,14 @@ impl<F: Futures> Sel<'_, '_, '_, F> {
     }
 
     fn swap_once(&mut self) -> bool {
-        // The pick adding least to the sum (first on ties).
+        // The pick adding least to the sum (first on ties), but never the first pick: the
+        // cheapest path, the search's best match, sits among the others and so adds least,
+        // and swapping it out cost validation ADE 4 to 9% for no APD.
         let mut weakest: Option<(usize, f32)> = None;
         self.for_tracked(|s, id| {
             let f = s.far(id);
-            if s.picked(id) && weakest.is_none_or(|(_, w)| f < w) {
+            let first = s.s.slot.get(id).is_some_and(|x| *x == 1);
+            if s.picked(id) && !first && weakest.is_none_or(|(_, w)| f < w) {
                 weakest = Some((id, f));
             }
         });
@@ -521,6 +525,27 @@ mod tests {
         }
         // 0, 1.., 3 -> {0, 3, ...}: 2 * 3 = 6; then -10, 10 plus one: 40; then +-20: 80.
         assert_eq!(sums, vec![6.0, 40.0, 80.0], "{sums:?}");
+    }
+
+    #[test]
+    fn swaps_never_take_out_the_cheapest_path() {
+        // The cheapest path sits in the middle of the points, so it adds least to the sum,
+        // and level 1 offers paths far out on both sides to swap in.
+        const MID: &[(f32, u32)] = &[(0.0, 0), (-1.0, 1000), (1.0, 2000)];
+        const FAR: &[(f32, u32)] = &[(-9.0, 10_000), (9.0, 11_000), (-8.0, 12_000)];
+        let mut line = Line {
+            levels: 2,
+            cap: 8,
+            paths: [MID, FAR, &[]],
+            prepared: 0,
+        };
+        let out = run(&mut line, 8, 3);
+        let starts: Vec<u32> = out.iter().map(|p| p.segments[0].first).collect();
+        assert_eq!(starts[0], 0, "{starts:?}");
+        assert!(
+            starts.contains(&10_000) && starts.contains(&11_000),
+            "{starts:?}"
+        );
     }
 
     #[test]
