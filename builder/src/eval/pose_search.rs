@@ -114,7 +114,14 @@ pub fn hashed_feature_dims(positions: &[[f32; 3]], joints: usize, sample: usize)
     (dims, rank)
 }
 
-/// Runs `queries` through `mode`: (QPS, ranked frames per query).
+/// Timed passes over the queries: at least this many, and more until this much time.
+const MIN_TIMED_PASSES: usize = 3;
+const MIN_TIMED_SECONDS: f64 = 2.0;
+
+/// Runs `queries` through `mode`: (QPS, ranked frames per query). The first pass gives
+/// the ranking and warms the caches (a freshly encoded blob's pages are touched then); QPS
+/// is the median over the timed passes after it, so one slow moment of a shared machine
+/// does not decide a row (a hashed pass over 1000 queries takes about 0.1 s).
 fn run_queries(
     blob: &Blob,
     queries: &[&[[f32; 3]]],
@@ -124,20 +131,32 @@ fn run_queries(
     let mut arena = vec![0u8; PoseSearchJob::arena_bytes(mode).max(64)];
     let mut out = vec![PoseMatch::default(); list];
     let mut ranked = Vec::with_capacity(queries.len());
-    let t = Instant::now();
-    for q in queries {
-        let n = PoseSearchJob {
-            blob,
-            pose: q,
-            mode,
-            out: &mut out,
+    let mut pass = |ranked: Option<&mut Vec<Vec<u32>>>| -> anyhow::Result<f64> {
+        let t = Instant::now();
+        let mut ranked = ranked;
+        for q in queries {
+            let n = PoseSearchJob {
+                blob,
+                pose: q,
+                mode,
+                out: &mut out,
+            }
+            .run(&mut Arena::new(&mut arena))
+            .map_err(|e| anyhow!("pose search: {e}"))?;
+            if let Some(r) = ranked.as_deref_mut() {
+                r.push(out[..n].iter().map(|m| m.frame).collect());
+            }
         }
-        .run(&mut Arena::new(&mut arena))
-        .map_err(|e| anyhow!("pose search: {e}"))?;
-        ranked.push(out[..n].iter().map(|m| m.frame).collect());
+        Ok(t.elapsed().as_secs_f64())
+    };
+    pass(Some(&mut ranked))?;
+    let mut times = Vec::new();
+    while times.len() < MIN_TIMED_PASSES || times.iter().sum::<f64>() < MIN_TIMED_SECONDS {
+        times.push(pass(None)?);
     }
-    let qps = queries.len() as f64 / t.elapsed().as_secs_f64();
-    Ok((qps, ranked))
+    times.sort_by(|a, b| a.total_cmp(b));
+    let median = times[times.len() / 2];
+    Ok((queries.len() as f64 / median.max(1e-12), ranked))
 }
 
 /// (mAP, P@5, P@10) of ranked lists against the per-query positive sets.
@@ -224,7 +243,7 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         SearchMode::Exact => (0, 0),
     };
     let mut md = format!(
-        "{} held-out query poses against {frames} database frames; positives: database poses within {} m aligned RMS joint distance (median {median_pos} per query; {with_pos} queries have at least one and are scored); mAP = AP over the top {} results; hashed search: {probes} probes, {rerank} re-ranked; one thread.\n\n",
+        "{} held-out query poses against {frames} database frames; positives: database poses within {} m aligned RMS joint distance (median {median_pos} per query; {with_pos} queries have at least one and are scored); mAP = AP over the top {} results; hashed search: {probes} probes, {rerank} re-ranked; one thread; QPS = median over at least {MIN_TIMED_PASSES} timed passes (and {MIN_TIMED_SECONDS} s) after an untimed warm-up pass.\n\n",
         queries.len(),
         p.threshold,
         p.list
