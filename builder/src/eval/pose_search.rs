@@ -118,16 +118,18 @@ pub fn hashed_feature_dims(positions: &[[f32; 3]], joints: usize, sample: usize)
 const MIN_TIMED_PASSES: usize = 3;
 const MIN_TIMED_SECONDS: f64 = 2.0;
 
-/// Runs `queries` through `mode`: (QPS, ranked frames per query). The first pass gives
-/// the ranking and warms the caches (a freshly encoded blob's pages are touched then); QPS
-/// is the median over the timed passes after it, so one slow moment of a shared machine
-/// does not decide a row (a hashed pass over 1000 queries takes about 0.1 s).
+/// Runs `queries` through `mode`: (QPS of the fastest timed pass, QPS of the median one,
+/// ranked frames per query). The first pass gives the ranking and warms the caches (a
+/// freshly encoded blob's pages are touched then). On this project's shared 2-core VM the
+/// same blob's hashed QPS moves between about 4,600 and 9,700 from one 0.1 s pass to the
+/// next, in phases lasting seconds, so the fastest pass (as `timeit` advises: the others
+/// measure the machine's other load) is what the table reports, for brute force alike.
 fn run_queries(
     blob: &Blob,
     queries: &[&[[f32; 3]]],
     mode: SearchMode,
     list: usize,
-) -> anyhow::Result<(f64, Vec<Vec<u32>>)> {
+) -> anyhow::Result<(f64, f64, Vec<Vec<u32>>)> {
     let mut arena = vec![0u8; PoseSearchJob::arena_bytes(mode).max(64)];
     let mut out = vec![PoseMatch::default(); list];
     let mut ranked = Vec::with_capacity(queries.len());
@@ -155,8 +157,8 @@ fn run_queries(
         times.push(pass(None)?);
     }
     times.sort_by(|a, b| a.total_cmp(b));
-    let median = times[times.len() / 2];
-    Ok((queries.len() as f64 / median.max(1e-12), ranked))
+    let qps = |t: f64| queries.len() as f64 / t.max(1e-12);
+    Ok((qps(times[0]), qps(times[times.len() / 2]), ranked))
 }
 
 /// (mAP, P@5, P@10) of ranked lists against the per-query positive sets.
@@ -228,13 +230,14 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     // Brute force (exact search; the index is not used).
     let plain = encode(&built, None)?;
     let blob = Blob::open(&plain).map_err(|e| anyhow!("{e}"))?;
-    let (bf_qps, bf_ranked) = run_queries(&blob, &queries, SearchMode::Exact, p.list)?;
+    let (bf_qps, bf_median, bf_ranked) = run_queries(&blob, &queries, SearchMode::Exact, p.list)?;
     let (bf_map, bf_p5, bf_p10) = score(&bf_ranked, &dist, p.threshold);
     for (k, v) in [
         ("mAP", bf_map),
         ("P@5", bf_p5),
         ("P@10", bf_p10),
         ("QPS", bf_qps),
+        ("QPS_median", bf_median),
     ] {
         report.set("brute_force", &[k], v);
     }
@@ -243,7 +246,7 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         SearchMode::Exact => (0, 0),
     };
     let mut md = format!(
-        "{} held-out query poses against {frames} database frames; positives: database poses within {} m aligned RMS joint distance (median {median_pos} per query; {with_pos} queries have at least one and are scored); mAP = AP over the top {} results; hashed search: {probes} probes, {rerank} re-ranked; one thread; QPS = median over at least {MIN_TIMED_PASSES} timed passes (and {MIN_TIMED_SECONDS} s) after an untimed warm-up pass.\n\n",
+        "{} held-out query poses against {frames} database frames; positives: database poses within {} m aligned RMS joint distance (median {median_pos} per query; {with_pos} queries have at least one and are scored); mAP = AP over the top {} results; hashed search: {probes} probes, {rerank} re-ranked; one thread; QPS = the fastest of at least {MIN_TIMED_PASSES} timed passes (and {MIN_TIMED_SECONDS} s) after an untimed warm-up pass (the median pass is in the JSON as `QPS_median`).\n\n",
         queries.len(),
         p.threshold,
         p.list
@@ -304,9 +307,15 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         sp.finish_and_clear();
         let bytes = encode(&built, Some(&index))?;
         let blob = Blob::open(&bytes).map_err(|e| anyhow!("{e}"))?;
-        let (qps, ranked) = run_queries(&blob, &queries, p.mode, p.list)?;
+        let (qps, median_qps, ranked) = run_queries(&blob, &queries, p.mode, p.list)?;
         let (map, p5, p10) = score(&ranked, &dist, p.threshold);
-        for (k, v) in [("mAP", map), ("P@5", p5), ("P@10", p10), ("QPS", qps)] {
+        for (k, v) in [
+            ("mAP", map),
+            ("P@5", p5),
+            ("P@10", p10),
+            ("QPS", qps),
+            ("QPS_median", median_qps),
+        ] {
             report.set("graph", &[group, &key, k], v);
         }
         md += &format!(
