@@ -68,7 +68,7 @@ fn poses_read_back_within_the_quantization_step() {
 /// heights the files recorded (which differ by several centimetres between takes).
 #[test]
 fn takes_are_moved_onto_one_floor_unless_heights_are_kept() {
-    use mograph::ingest::floor::ANKLE_FLOOR_HEIGHT;
+    use mograph::ingest::floor::{floor_level, ANKLE_FLOOR_HEIGHT};
     let levels = |keep_heights: bool| -> Vec<f32> {
         let opts = BuildOptions {
             fps: Some(30.0),
@@ -76,18 +76,8 @@ fn takes_are_moved_onto_one_floor_unless_heights_are_kept() {
             ..Default::default()
         };
         let db = pipeline::load(&[mograph_tests::bundled()], &opts).unwrap();
-        let (ankle_r, ankle_l) = (3, 6);
-        // The floor level as `ingest::floor` defines it: 10th percentile of the lower ankle.
         (0..db.sequences.len())
-            .map(|t| {
-                let mut low: Vec<f32> = db
-                    .take(t)
-                    .chunks_exact(db.joints)
-                    .map(|p| p[ankle_r][1].min(p[ankle_l][1]))
-                    .collect();
-                low.sort_by(|a, b| a.total_cmp(b));
-                low[(low.len() - 1) / 10]
-            })
+            .map(|t| floor_level(db.take(t), db.joints).unwrap())
             .collect()
     };
     let recorded = levels(true);

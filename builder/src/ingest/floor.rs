@@ -32,14 +32,12 @@ fn ankles() -> [usize; 2] {
 }
 
 /// A canonical take's floor level: the [`FLOOR_PERCENTILE`] of its lower ankle's height
-/// over frames (`None` for a take without frames).
-pub fn floor_level(canonical: &Motion) -> Option<f32> {
+/// over frames (`positions` frame-major, `joints` per frame; `None` without frames).
+pub fn floor_level(positions: &[[f32; 3]], joints: usize) -> Option<f32> {
     let [r, l] = ankles();
-    let mut low: Vec<f32> = (0..canonical.frames())
-        .map(|f| {
-            let p = canonical.frame(f);
-            p[r][1].min(p[l][1])
-        })
+    let mut low: Vec<f32> = positions
+        .chunks_exact(joints.max(1))
+        .filter_map(|p| Some(p.get(r)?[1].min(p.get(l)?[1])))
         .collect();
     if low.is_empty() {
         return None;
@@ -64,7 +62,7 @@ pub fn raise(m: &mut Motion, dy: f32) {
 /// take's floor level is at [`ANKLE_FLOOR_HEIGHT`].
 pub fn to_canonical_on_floor(source: &mut Motion) -> Result<Motion, IngestError> {
     let mut c = canonical::to_canonical(source)?;
-    if let Some(level) = floor_level(&c) {
+    if let Some(level) = floor_level(&c.positions, c.skeleton.len()) {
         let dy = ANKLE_FLOOR_HEIGHT - level;
         raise(&mut c, dy);
         raise(source, dy);
@@ -113,7 +111,7 @@ mod tests {
                 base + 0.7
             }
         });
-        assert!((floor_level(&m).unwrap() - 0.3).abs() < 1e-6);
+        assert!((floor_level(&m.positions, JOINTS.len()).unwrap() - 0.3).abs() < 1e-6);
     }
 
     #[test]
@@ -121,11 +119,16 @@ mod tests {
         let [r, _] = ankles();
         let mut m = take(20, |_, q| if q == r { -0.05 } else { 0.5 });
         let c = to_canonical_on_floor(&mut m).unwrap();
-        assert!((floor_level(&c).unwrap() - ANKLE_FLOOR_HEIGHT).abs() < 1e-6);
+        assert!(
+            (floor_level(&c.positions, JOINTS.len()).unwrap() - ANKLE_FLOOR_HEIGHT).abs() < 1e-6
+        );
         let dy = ANKLE_FLOOR_HEIGHT + 0.05;
         assert!((m.positions[r][1] - ANKLE_FLOOR_HEIGHT).abs() < 1e-6);
         assert!((m.positions[0][1] - (0.5 + dy)).abs() < 1e-6);
         assert!((m.root_translation.as_ref().unwrap()[7][1] - (1.0 + dy)).abs() < 1e-6);
-        assert_eq!(floor_level(&take(0, |_, _| 0.0)), None);
+        assert_eq!(
+            floor_level(&take(0, |_, _| 0.0).positions, JOINTS.len()),
+            None
+        );
     }
 }
