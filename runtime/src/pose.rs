@@ -205,14 +205,18 @@ impl PreparedPose {
     /// so callers pass `x` and `z` relative to the root to keep the sums small (exact
     /// enough: the centred `b` norm is a difference of two sums of that size).
     pub fn sq_sum(&self, b: &[[f32; 3]]) -> f32 {
-        let n = self.joints.min(b.len());
+        self.sq_sum_of(b.iter().copied())
+    }
+
+    /// [`sq_sum`](Self::sq_sum) over joints as they are decoded (pose search reads
+    /// database poses straight from the blob's quantized section, with no copy between).
+    #[inline]
+    pub fn sq_sum_of(&self, b: impl Iterator<Item = [f32; 3]>) -> f32 {
         let (mut sx, mut sz, mut bb) = (0.0f32, 0.0f32, 0.0f32);
         let (mut dot, mut cross, mut vertical) = (0.0f32, 0.0f32, 0.0f32);
-        // Slices of one length, so the loop carries no per-joint bounds tests.
-        let (Some(xz), Some(y), Some(b)) = (self.xz.get(..n), self.y.get(..n), b.get(..n)) else {
-            return 0.0;
-        };
-        for ((a, ay), q) in xz.iter().zip(y).zip(b) {
+        let mut n = 0usize;
+        let xz = self.xz.get(..self.joints).unwrap_or(&[]);
+        for ((a, ay), q) in xz.iter().zip(&self.y).zip(b) {
             let (bx, bz) = (q[0], q[2]);
             sx += bx;
             sz += bz;
@@ -221,6 +225,7 @@ impl PreparedPose {
             cross += bx * a[1] - bz * a[0];
             let dy = ay - q[1];
             vertical += dy * dy;
+            n = n.saturating_add(1);
         }
         let norm_b = (bb - (sx * sx + sz * sz) / n.max(1) as f32).max(0.0);
         let r = libm::sqrtf(dot * dot + cross * cross);

@@ -865,20 +865,29 @@ impl<'a> Blob<'a> {
     /// Like [`pose`](Self::pose), but `x` and `z` relative to the root's (the height stays
     /// global): what the floor-aligned distance needs, with smaller sums.
     pub fn pose_on_root(&self, f: usize, out: &mut [[f32; 3]]) -> Option<()> {
-        let j = self.joints();
-        let root_y = self.root.get(f.checked_mul(3)?.checked_add(1)?)?;
-        let scale = self.header.pose_scale;
-        let dims = j.checked_mul(3)?;
-        let start = f.checked_mul(dims)?;
-        let rel = self.poses.slice(start, start.checked_add(dims)?)?;
-        let out = out.get_mut(..j)?;
-        for (p, r) in out.iter_mut().zip(rel.as_bytes().chunks_exact(6)) {
-            if let [x0, x1, y0, y1, z0, z1] = *r {
-                let v = |lo, hi| i16::from_le_bytes([lo, hi]) as f32 * scale;
-                *p = [v(x0, x1), root_y + v(y0, y1), v(z0, z1)];
-            }
+        let out = out.get_mut(..self.joints())?;
+        for (p, q) in out.iter_mut().zip(self.joints_on_root(f)?) {
+            *p = q;
         }
         Some(())
+    }
+
+    /// [`pose_on_root`](Self::pose_on_root) as an iterator over the joints, decoded as it
+    /// goes (`None` past the last frame).
+    #[inline]
+    pub fn joints_on_root(&self, f: usize) -> Option<impl Iterator<Item = [f32; 3]> + 'a> {
+        let root_y = self.root.get(f.checked_mul(3)?.checked_add(1)?)?;
+        let scale = self.header.pose_scale;
+        let dims = self.joints().checked_mul(3)?;
+        let start = f.checked_mul(dims)?;
+        let rel = self.poses.slice(start, start.checked_add(dims)?)?;
+        Some(rel.as_bytes().chunks_exact(6).map(move |r| match *r {
+            [x0, x1, y0, y1, z0, z1] => {
+                let v = |lo, hi| i16::from_le_bytes([lo, hi]) as f32 * scale;
+                [v(x0, x1), root_y + v(y0, y1), v(z0, z1)]
+            }
+            _ => [0.0; 3], // chunks_exact(6) yields only six-byte chunks
+        }))
     }
 
     /// Global root position of frame `f`.

@@ -7,7 +7,7 @@
 //! place on the floor and its heading do not matter.
 
 use crate::arena::{Arena, ArenaPlan};
-use crate::blob::{hamming_words, Blob, Code, MAX_CODE_BITS, MAX_CODE_WORDS, MAX_JOINTS};
+use crate::blob::{Blob, Code, MAX_CODE_BITS, MAX_CODE_WORDS, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::{align, PreparedPose};
 
@@ -217,13 +217,12 @@ fn rms(sq: f32, joints: usize) -> f32 {
 pub(crate) fn exact(blob: &Blob, query: &[[f32; 3]], out: &mut [PoseMatch]) -> usize {
     let j = blob.joints();
     let prepared = PreparedPose::new(query.get(..j).unwrap_or(query));
-    let mut pose = [[0.0f32; 3]; MAX_JOINTS];
     let mut len = 0;
     for f in 0..blob.frames() {
-        if blob.pose_on_root(f, &mut pose).is_none() {
+        let Some(joints) = blob.joints_on_root(f) else {
             continue;
-        }
-        let d = prepared.sq_sum(pose.get(..j).unwrap_or(&[]));
+        };
+        let d = prepared.sq_sum_of(joints);
         insert_top(
             out,
             &mut len,
@@ -314,6 +313,65 @@ fn keep_best(buf: &mut [Candidate], len: usize, r: usize) -> (usize, u32) {
     (kept, cut as u32)
 }
 
+/// The best `keep` Hamming candidates so far, gathered in one pass. Members go into a
+/// buffer of twice that; when it fills, it is cut down to the `keep` best (see
+/// [`keep_best`]) and from then on only strictly closer members are taken on.
+struct Shortlist<'a> {
+    buf: &'a mut [Candidate],
+    len: usize,
+    keep: usize,
+    admit_below: u32,
+}
+
+impl Shortlist<'_> {
+    #[inline]
+    fn offer(&mut self, frame: u32, hamming: u32) {
+        if self.len >= self.buf.len() {
+            let (kept, cut) = keep_best(self.buf, self.len, self.keep);
+            self.len = kept;
+            self.admit_below = cut;
+            if hamming >= self.admit_below {
+                return;
+            }
+        }
+        if let Some(slot) = self.buf.get_mut(self.len) {
+            *slot = Candidate { frame, hamming };
+            self.len = self.len.saturating_add(1);
+        }
+    }
+}
+
+/// Offers one cluster's members to `list`: `codes` holds `W` little-endian `u64` words per
+/// member, `members` one little-endian `u32` frame per member. This is the hot loop of a
+/// hashed search (thousands of members per query), so it reads the bytes directly.
+#[inline]
+fn scan<const W: usize>(codes: &[u8], members: &[u8], q: &Code, list: &mut Shortlist) {
+    // Distances a block at a time (a loop without branches, which the compiler can vectorize:
+    // a quarter fewer instructions per query than one loop with the test inside),
+    // then the few members under the cut-off are offered.
+    const BLOCK: usize = 64;
+    let le64 = |b: &[u8]| u64::from_le_bytes(b.try_into().unwrap_or([0; 8]));
+    let mut dist = [0u32; BLOCK];
+    let code_bytes = W.saturating_mul(8);
+    let blocks = codes
+        .chunks(code_bytes.saturating_mul(BLOCK))
+        .zip(members.chunks(BLOCK.saturating_mul(4)));
+    for (codes, frames) in blocks {
+        for (h, code) in dist.iter_mut().zip(codes.chunks_exact(code_bytes)) {
+            let mut d = 0u32;
+            for (word, q) in code.chunks_exact(8).zip(q.iter()) {
+                d = d.wrapping_add((le64(word) ^ q).count_ones());
+            }
+            *h = d;
+        }
+        for (h, frame) in dist.iter().zip(frames.chunks_exact(4)) {
+            if *h < list.admit_below {
+                list.offer(u32::from_le_bytes(frame.try_into().unwrap_or([0; 4])), *h);
+            }
+        }
+    }
+}
+
 /// Centres -> Hamming ranking -> exact re-rank.
 fn hashed(
     blob: &Blob,
@@ -337,10 +395,10 @@ fn hashed(
     let mut n_near = 0;
     for c in 0..clusters {
         let Some(f) = ix.centres.get(c) else { continue };
-        if blob.pose_on_root(f as usize, &mut pose).is_none() {
+        let Some(joints) = blob.joints_on_root(f as usize) else {
             continue;
-        }
-        let d = prepared.sq_sum(pose.get(..j).unwrap_or(&[]));
+        };
+        let d = prepared.sq_sum_of(joints);
         insert_top(
             near,
             &mut n_near,
@@ -352,13 +410,15 @@ fn hashed(
     }
 
     // 2. Hamming ranking: keep the `rerank` members with the smallest code distance, in
-    // one pass. Members go into a buffer of twice that; when it fills, it is cut down to
-    // the `rerank` best (see `keep_best`) and only strictly closer members are taken on.
+    // one pass (see `Shortlist`).
     let words = ix.words;
     let r = rerank as usize;
-    let buf = arena.take::<Candidate>(r.saturating_mul(2))?;
-    let mut n_buf = 0usize;
-    let mut admit_below = u32::from(MAX_CODE_BITS).saturating_add(1);
+    let mut list = Shortlist {
+        buf: arena.take::<Candidate>(r.saturating_mul(2))?,
+        len: 0,
+        keep: r,
+        admit_below: u32::from(MAX_CODE_BITS).saturating_add(1),
+    };
     for m in near.iter().take(n_near) {
         let c = m.frame as usize;
         let centre = ix.centres.get(c).unwrap_or(0) as usize;
@@ -371,36 +431,31 @@ fn hashed(
             ix.offsets.get(c).unwrap_or(0) as usize,
             ix.offsets.get(c.saturating_add(1)).unwrap_or(0) as usize,
         );
-        let members = ix.members.slice(a, b).map(|s| s.iter());
-        for (code, frame) in ix.codes_in(a, b).zip(members.into_iter().flatten()) {
-            let h = hamming_words(&code, &q, words);
-            if h >= admit_below {
-                continue;
-            }
-            if n_buf >= buf.len() {
-                let (kept, cut) = keep_best(buf, n_buf, r);
-                n_buf = kept;
-                admit_below = cut;
-                if h >= admit_below {
-                    continue;
-                }
-            }
-            if let Some(slot) = buf.get_mut(n_buf) {
-                *slot = Candidate { frame, hamming: h };
-                n_buf = n_buf.saturating_add(1);
-            }
+        let (Some(codes), Some(members)) = (
+            ix.codes
+                .slice(a.saturating_mul(words), b.saturating_mul(words)),
+            ix.members.slice(a, b),
+        ) else {
+            continue;
+        };
+        // One loop per code width, so the word loop unrolls.
+        if words == 1 {
+            scan::<1>(codes.as_bytes(), members.as_bytes(), &q, &mut list);
+        } else {
+            scan::<MAX_CODE_WORDS>(codes.as_bytes(), members.as_bytes(), &q, &mut list);
         }
     }
+    let (buf, n_buf) = (list.buf, list.len);
     let (n_cand, _) = keep_best(buf, n_buf, r);
     let cands = buf.get(..n_cand).unwrap_or(&[]);
 
     // 3. Exact re-rank.
     let mut len = 0;
     for c in cands {
-        if blob.pose_on_root(c.frame as usize, &mut pose).is_none() {
+        let Some(joints) = blob.joints_on_root(c.frame as usize) else {
             continue;
-        }
-        let d = prepared.sq_sum(pose.get(..j).unwrap_or(&[]));
+        };
+        let d = prepared.sq_sum_of(joints);
         insert_top(
             out,
             &mut len,
@@ -416,6 +471,7 @@ fn hashed(
 #[cfg(test)]
 mod tests {
     use super::*;
+    extern crate std;
 
     fn cands(h: &[u32]) -> [Candidate; 8] {
         let mut c = [Candidate::default(); 8];
@@ -426,6 +482,74 @@ mod tests {
             };
         }
         c
+    }
+
+    /// `scan` against the plain definition: every member whose `hamming_words` distance is
+    /// among the `keep` smallest (earliest ties first), for both code widths and cluster
+    /// sizes that are not a multiple of the block.
+    #[test]
+    fn scan_shortlists_the_members_with_the_smallest_hamming_distance() {
+        use crate::blob::hamming_words;
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for (words, members, keep) in [
+            (1usize, 1usize, 4usize),
+            (1, 200, 16),
+            (2, 131, 8),
+            (2, 64, 64),
+        ] {
+            // Codes with few set bits, so distances repeat and ties are exercised.
+            let codes: std::vec::Vec<Code> = (0..members)
+                .map(|_| {
+                    let mut c = [0u64; MAX_CODE_WORDS];
+                    for w in c.iter_mut().take(words) {
+                        *w = next() & next() & next();
+                    }
+                    c
+                })
+                .collect();
+            let q: Code = [
+                next() & next(),
+                if words == 2 { next() & next() } else { 0 },
+            ];
+            let code_bytes: std::vec::Vec<u8> = codes
+                .iter()
+                .flat_map(|c| c.iter().take(words).flat_map(|w| w.to_le_bytes()))
+                .collect();
+            let frames: std::vec::Vec<u8> = (0..members as u32)
+                .flat_map(|f| (f * 3 + 1).to_le_bytes())
+                .collect();
+            let mut buf = std::vec![Candidate::default(); keep * 2];
+            let mut list = Shortlist {
+                buf: &mut buf,
+                len: 0,
+                keep,
+                admit_below: u32::from(MAX_CODE_BITS) + 1,
+            };
+            if words == 1 {
+                scan::<1>(&code_bytes, &frames, &q, &mut list);
+            } else {
+                scan::<2>(&code_bytes, &frames, &q, &mut list);
+            }
+            let len = list.len;
+            let (n, _) = keep_best(&mut buf, len, keep);
+            let mut got: std::vec::Vec<(u32, u32)> =
+                buf[..n].iter().map(|c| (c.hamming, c.frame)).collect();
+            got.sort();
+            let mut want: std::vec::Vec<(u32, u32)> = codes
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (hamming_words(c, &q, words), i as u32 * 3 + 1))
+                .collect();
+            want.sort();
+            want.truncate(keep);
+            assert_eq!(got, want, "words {words}, members {members}, keep {keep}");
+        }
     }
 
     #[test]
