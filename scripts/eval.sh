@@ -3,17 +3,18 @@
 # ../shared/data, and keeps every table's JSON and markdown under out/eval/. The plots
 # (`--plots`) go to docs/plots/ and are linked under their table.
 #   scripts/eval.sh [DATA]          NET=path/to/section.mgtn for the transition-network column
+#                                   (default out/eval/bn-net.mgtn; TRAIN_NET=1 trains it there
+#                                   when it is missing: about 9 minutes plus building burn)
 #
 # Splits (held-out takes are never in the graph):
 #   Bandai Namco: the sorted list of all .bvh.gz takes; `awk 'NR % 5 == 1'` is the test part.
 #   Bandai Namco, network split: `NR % 5 == 0` is the test part, the takes the transition
-#     network in $NET was held out from (its trainer holds out take index 4 mod 5), so its
-#     column is measured on motion it never saw.
+#     network in $NET was held out from (trained on bn-net-train.txt, tested on
+#     bn-net-test.txt), so its column is measured on motion it never saw.
 #   CMU exp-map: its train folder; every action's `_5` take plus directing_traffic_4 held out.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=$(realpath "${1:-../shared/data}")
-NET=${NET:-/tmp/bn_section.bin}
 OUT=out/eval
 mkdir -p "$OUT" docs/plots
 rm -f docs/plots/*.png # every plot is redrawn by the runs below (their --plots)
@@ -37,8 +38,21 @@ grep -v '_4\.txt' "$OUT/cmu-train.txt" > "$OUT/cmu-val-train.txt"
 awk 'NR % 4 == 1' "$OUT/bn-train.txt" > "$OUT/bn-val-test.txt"
 awk 'NR % 4 != 1' "$OUT/bn-train.txt" > "$OUT/bn-val-train.txt"
 
+# The network column's network: trained on the bn-net-train takes, held out from bn-net-test
+# (made from Bandai Namco data, so it stays out of the repository; see data/nets/README.md).
+NET=${NET:-$OUT/bn-net.mgtn}
+if [ ! -f "$NET" ] && [ "${TRAIN_NET:-0}" = 1 ]; then
+  cargo build -q --release -p mograph --features train --example train_transitions
+  ./target/release/examples/train_transitions "@$OUT/bn-net-train.txt" --test "@$OUT/bn-net-test.txt" \
+    --minutes 9 --out "$NET" > "$OUT/bn-net.train.txt"
+  cargo build -q --release -p mograph --no-default-features # $M again, without burn
+fi
 net_args=()
-if [ -f "$NET" ]; then net_args=(--transition-net "$NET"); fi
+if [ -f "$NET" ]; then
+  net_args=(--transition-net "$NET")
+else
+  echo "note: no transition network at $NET, so no network column (TRAIN_NET=1 trains one)" >&2
+fi
 
 run() { # name, eval args...
   local name=$1

@@ -107,6 +107,10 @@ pub struct EvalArgs {
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
+    /// Pose-search re-rank counts, tried at 80 clusters and 48 bits (each at least the
+    /// list length, 100); empty (`--rerank ''`) for none.
+    #[arg(long, value_delimiter = ',', default_value = "128,256,512,1024")]
+    pub rerank: Vec<u16>,
 }
 
 impl EvalArgs {
@@ -216,6 +220,10 @@ pub fn plots(a: &EvalArgs, report: &Report, prefix: &Path) -> anyhow::Result<Vec
             };
             let bits_name = format!("code length ({} clusters)", pr["default_clusters"]);
             let clusters_name = format!("cluster count ({} bits)", pr["default_bits"]);
+            let rerank_name = format!(
+                "re-rank count ({} clusters, {} bits)",
+                pr["default_clusters"], pr["default_bits"]
+            );
             let s = [
                 plot::QpsSeries {
                     name: &bits_name,
@@ -224,6 +232,10 @@ pub fn plots(a: &EvalArgs, report: &Report, prefix: &Path) -> anyhow::Result<Vec
                 plot::QpsSeries {
                     name: &clusters_name,
                     points: series("clusters", "clusters"),
+                },
+                plot::QpsSeries {
+                    name: &rerank_name,
+                    points: series("rerank", "re-ranked"),
                 },
             ];
             let s: Vec<plot::QpsSeries> = s.into_iter().filter(|s| !s.points.is_empty()).collect();
@@ -325,6 +337,7 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     default_clusters: 80,
                     default_bits: 48,
                     mode: SearchMode::DEFAULT_HASHED,
+                    rerank: a.rerank.clone(),
                 },
             )
         }

@@ -444,6 +444,7 @@ mod tests {
                 default_clusters: 8,
                 default_bits: 48,
                 mode: SearchMode::DEFAULT_HASHED,
+                rerank: vec![20, 64],
             },
         )
         .unwrap();
@@ -454,6 +455,31 @@ mod tests {
         assert!(m96 > 0.0 && m96 <= 1.0 + 1e-9, "{m96}");
         assert!(!s.markdown.contains("not available"));
         assert!(s.markdown.contains("| 96 bits, 8 clusters"));
+        // The re-rank sweep (its index built here: 48 bits is not among the code lengths).
+        for r in ["20", "64"] {
+            let m = get(&s, &["graph", "rerank", r, "mAP"]);
+            assert!(m > 0.0 && m <= 1.0 + 1e-9, "{m}");
+            assert!(get(&s, &["graph", "rerank", r, "QPS"]) > 0.0);
+        }
+        assert!(s.markdown.contains("| 64 |"));
+        // A re-rank count below the list length is an error, not a silent clamp.
+        let e = pose_search::evaluate(
+            &data,
+            &PoseSearchProtocol {
+                queries: 4,
+                threshold: 0.1,
+                list: 20,
+                code_bits: vec![],
+                clusters: vec![],
+                default_clusters: 8,
+                default_bits: 48,
+                mode: SearchMode::DEFAULT_HASHED,
+                rerank: vec![10],
+            },
+        )
+        .err()
+        .expect("a re-rank count below the list length");
+        assert!(e.to_string().contains("below the list length"), "{e}");
     }
 
     #[test]

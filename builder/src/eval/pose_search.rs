@@ -37,6 +37,9 @@ pub struct PoseSearchProtocol {
     pub default_bits: usize,
     /// The hashed search setting.
     pub mode: SearchMode,
+    /// Re-rank counts to try with the rest of `mode` at the default clusters and code
+    /// length (the speed-accuracy trade-off of the last stage); empty for none.
+    pub rerank: Vec<u16>,
 }
 
 /// Longest code the index and runtime store (two `u64` words per frame).
@@ -183,6 +186,13 @@ fn score(ranked: &[Vec<u32>], dist: &[Vec<f32>], threshold: f32) -> (f64, f64, f
 /// then re-encoded with each index setting.
 pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Report> {
     let j = data.train.joints;
+    // Checked before any work: a search re-ranks at least the results it returns.
+    if let Some(r) = p.rerank.iter().find(|&&r| (r as usize) < p.list) {
+        anyhow::bail!(
+            "pose search: re-rank count {r} is below the list length {}",
+            p.list
+        );
+    }
     let sp = crate::progress::spinner("building the graph from the train part");
     let built = pipeline::build_from(
         data.train.subset(|_| true),
@@ -274,6 +284,8 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         settings.push(("clusters", p.default_bits, c));
     }
     let cap = (frames / 256).max(1);
+    // The default setting's blob, kept for the re-rank sweep.
+    let mut default_blob: Option<Vec<u8>> = None;
     for (kind, bits, clusters) in settings {
         let label = if kind == "bits" {
             format!("{bits} bits, {clusters} clusters")
@@ -308,6 +320,10 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         let bytes = encode(&built, Some(&index))?;
         let blob = Blob::open(&bytes).map_err(|e| anyhow!("{e}"))?;
         let (qps, median_qps, ranked) = run_queries(&blob, &queries, p.mode, p.list)?;
+        drop(blob);
+        if (bits, clusters) == (p.default_bits, p.default_clusters) {
+            default_blob = Some(bytes);
+        }
         let (map, p5, p10) = score(&ranked, &dist, p.threshold);
         for (k, v) in [
             ("mAP", map),
@@ -332,6 +348,53 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
             qps / bf_qps,
             100.0 * map / bf_map
         );
+    }
+    if !p.rerank.is_empty() {
+        let bytes = match default_blob {
+            Some(b) => b,
+            None => {
+                let index = build_index(
+                    &built.db.positions,
+                    j,
+                    &IndexOptions {
+                        clusters: p.default_clusters.min(cap),
+                        code_bits: p.default_bits,
+                        ..Default::default()
+                    },
+                )?;
+                encode(&built, Some(&index))?
+            }
+        };
+        let blob = Blob::open(&bytes).map_err(|e| anyhow!("{e}"))?;
+        md += &format!(
+            "\nRe-rank count: how many Hamming-ranked candidates the last stage compares exactly ({} clusters, {} bits, {probes} probes; the table above uses {rerank}):\n\n| re-ranked | mAP | P@5 | P@10 | QPS | QPS vs brute force | mAP vs brute force |\n|---:|---:|---:|---:|---:|---:|---:|\n",
+            p.default_clusters.min(cap),
+            p.default_bits
+        );
+        for &r in &p.rerank {
+            let mode = SearchMode::Hashed { probes, rerank: r };
+            let (qps, median_qps, ranked) = run_queries(&blob, &queries, mode, p.list)?;
+            let (map, p5, p10) = score(&ranked, &dist, p.threshold);
+            let key = r.to_string();
+            for (k, v) in [
+                ("mAP", map),
+                ("P@5", p5),
+                ("P@10", p10),
+                ("QPS", qps),
+                ("QPS_median", median_qps),
+            ] {
+                report.set("graph", &["rerank", &key, k], v);
+            }
+            md += &format!(
+                "| {r} | {} | {} | {} | {:.0} | {:.0}x | {:.1}% |\n",
+                cell(map, 3),
+                cell(p5, 3),
+                cell(p10, 3),
+                qps,
+                qps / bf_qps,
+                100.0 * map / bf_map
+            );
+        }
     }
     report.note("queries", queries.len());
     report.note("scored_queries", with_pos);
