@@ -284,29 +284,8 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         settings.push(("clusters", p.default_bits, c));
     }
     let cap = (frames / 256).max(1);
-    // The default setting's blob, kept for the re-rank sweep.
-    let mut default_blob: Option<Vec<u8>> = None;
-    for (kind, bits, clusters) in settings {
-        let label = if kind == "bits" {
-            format!("{bits} bits, {clusters} clusters")
-        } else {
-            format!("{clusters} clusters, {bits} bits")
-        };
-        let key = if kind == "bits" {
-            format!("{bits}")
-        } else {
-            format!("{clusters}")
-        };
-        let group = if kind == "bits" {
-            "code_bits"
-        } else {
-            "clusters"
-        };
-        anyhow::ensure!(
-            (1..=MAX_CODE_BITS).contains(&bits),
-            "pose search: code length {bits} is not 1..={MAX_CODE_BITS} bits"
-        );
-        let sp = crate::progress::spinner(&format!("index: {label}"));
+    // A blob of the graph with an index of `bits` bits in `clusters` clusters.
+    let index_blob = |bits: usize, clusters: usize| -> anyhow::Result<Vec<u8>> {
         let index = build_index(
             &built.db.positions,
             j,
@@ -316,14 +295,13 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
                 ..Default::default()
             },
         )?;
-        sp.finish_and_clear();
-        let bytes = encode(&built, Some(&index))?;
-        let blob = Blob::open(&bytes).map_err(|e| anyhow!("{e}"))?;
-        let (qps, median_qps, ranked) = run_queries(&blob, &queries, p.mode, p.list)?;
-        drop(blob);
-        if (bits, clusters) == (p.default_bits, p.default_clusters) {
-            default_blob = Some(bytes);
-        }
+        encode(&built, Some(&index))
+    };
+    // One hashed row: run and score the queries, record the numbers under `graph.<at>`,
+    // and return the table cells after the label.
+    let row = |report: &mut Report, bytes: &[u8], mode: SearchMode, at: &[&str]| {
+        let blob = Blob::open(bytes).map_err(|e| anyhow!("{e}"))?;
+        let (qps, median_qps, ranked) = run_queries(&blob, &queries, mode, p.list)?;
         let (map, p5, p10) = score(&ranked, &dist, p.threshold);
         for (k, v) in [
             ("mAP", map),
@@ -332,40 +310,57 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
             ("QPS", qps),
             ("QPS_median", median_qps),
         ] {
-            report.set("graph", &[group, &key, k], v);
+            report.set("graph", &[at, &[k]].concat(), v);
         }
-        md += &format!(
-            "| {label}{} | {} | {} | {} | {:.0} | {:.0}x | {:.1}% |\n",
-            if clusters > cap {
-                format!(" (capped at {cap})")
-            } else {
-                String::new()
-            },
+        anyhow::Ok(format!(
+            " {} | {} | {} | {:.0} | {:.0}x | {:.1}% |\n",
             cell(map, 3),
             cell(p5, 3),
             cell(p10, 3),
             qps,
             qps / bf_qps,
             100.0 * map / bf_map
+        ))
+    };
+    // The default setting's blob, kept for the re-rank sweep.
+    let mut default_blob: Option<Vec<u8>> = None;
+    for (kind, bits, clusters) in settings {
+        let (label, key, group) = if kind == "bits" {
+            (
+                format!("{bits} bits, {clusters} clusters"),
+                bits,
+                "code_bits",
+            )
+        } else {
+            (
+                format!("{clusters} clusters, {bits} bits"),
+                clusters,
+                "clusters",
+            )
+        };
+        anyhow::ensure!(
+            (1..=MAX_CODE_BITS).contains(&bits),
+            "pose search: code length {bits} is not 1..={MAX_CODE_BITS} bits"
         );
+        let sp = crate::progress::spinner(&format!("index: {label}"));
+        let bytes = index_blob(bits, clusters)?;
+        sp.finish_and_clear();
+        let cells = row(&mut report, &bytes, p.mode, &[group, &key.to_string()])?;
+        let capped = if clusters > cap {
+            format!(" (capped at {cap})")
+        } else {
+            String::new()
+        };
+        md += &format!("| {label}{capped} |{cells}");
+        if (bits, clusters) == (p.default_bits, p.default_clusters) {
+            default_blob = Some(bytes);
+        }
     }
     if !p.rerank.is_empty() {
         let bytes = match default_blob {
             Some(b) => b,
-            None => {
-                let index = build_index(
-                    &built.db.positions,
-                    j,
-                    &IndexOptions {
-                        clusters: p.default_clusters.min(cap),
-                        code_bits: p.default_bits,
-                        ..Default::default()
-                    },
-                )?;
-                encode(&built, Some(&index))?
-            }
+            None => index_blob(p.default_bits, p.default_clusters)?,
         };
-        let blob = Blob::open(&bytes).map_err(|e| anyhow!("{e}"))?;
         md += &format!(
             "\nRe-rank count: how many Hamming-ranked candidates the last stage compares exactly ({} clusters, {} bits, {probes} probes; the table above uses {rerank}):\n\n| re-ranked | mAP | P@5 | P@10 | QPS | QPS vs brute force | mAP vs brute force |\n|---:|---:|---:|---:|---:|---:|---:|\n",
             p.default_clusters.min(cap),
@@ -373,27 +368,8 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         );
         for &r in &p.rerank {
             let mode = SearchMode::Hashed { probes, rerank: r };
-            let (qps, median_qps, ranked) = run_queries(&blob, &queries, mode, p.list)?;
-            let (map, p5, p10) = score(&ranked, &dist, p.threshold);
-            let key = r.to_string();
-            for (k, v) in [
-                ("mAP", map),
-                ("P@5", p5),
-                ("P@10", p10),
-                ("QPS", qps),
-                ("QPS_median", median_qps),
-            ] {
-                report.set("graph", &["rerank", &key, k], v);
-            }
-            md += &format!(
-                "| {r} | {} | {} | {} | {:.0} | {:.0}x | {:.1}% |\n",
-                cell(map, 3),
-                cell(p5, 3),
-                cell(p10, 3),
-                qps,
-                qps / bf_qps,
-                100.0 * map / bf_map
-            );
+            let cells = row(&mut report, &bytes, mode, &["rerank", &r.to_string()])?;
+            md += &format!("| {r} |{cells}");
         }
     }
     report.note("queries", queries.len());
