@@ -14,6 +14,15 @@ pub fn bar(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
+/// A status line that does not animate: for timed work, where a spinner's ticking thread
+/// would share the CPU with what is being measured.
+pub fn status(what: &str) -> ProgressBar {
+    let pb = ProgressBar::new_spinner();
+    pb.set_message(what.to_string());
+    pb.tick();
+    pb
+}
+
 /// A spinner for a step without a known length.
 pub fn spinner(what: &str) -> ProgressBar {
     let pb = ProgressBar::new_spinner();

@@ -108,8 +108,8 @@ pub struct EvalArgs {
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
     /// Pose-search re-rank counts, tried at 80 clusters and 48 bits (each at least the
-    /// list length, 100); empty (`--rerank ''`) for none.
-    #[arg(long, value_delimiter = ',', default_value = "128,256,512,1024")]
+    /// list length, 100); `--rerank` with no value for none.
+    #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "128,256,512,1024")]
     pub rerank: Vec<u16>,
 }
 

@@ -240,7 +240,9 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     // Brute force (exact search; the index is not used).
     let plain = encode(&built, None)?;
     let blob = Blob::open(&plain).map_err(|e| anyhow!("{e}"))?;
+    let sp = crate::progress::status("timing brute force");
     let (bf_qps, bf_median, bf_ranked) = run_queries(&blob, &queries, SearchMode::Exact, p.list)?;
+    sp.finish_and_clear();
     let (bf_map, bf_p5, bf_p10) = score(&bf_ranked, &dist, p.threshold);
     for (k, v) in [
         ("mAP", bf_map),
@@ -301,7 +303,9 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     // and return the table cells after the label.
     let row = |report: &mut Report, bytes: &[u8], mode: SearchMode, at: &[&str]| {
         let blob = Blob::open(bytes).map_err(|e| anyhow!("{e}"))?;
+        let sp = crate::progress::status(&format!("timing {}", at.join(" ")));
         let (qps, median_qps, ranked) = run_queries(&blob, &queries, mode, p.list)?;
+        sp.finish_and_clear();
         let (map, p5, p10) = score(&ranked, &dist, p.threshold);
         for (k, v) in [
             ("mAP", map),
