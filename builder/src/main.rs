@@ -16,6 +16,11 @@ fn main() -> std::process::ExitCode {
             .map(|l| format!(" at {}:{}", l.file(), l.line()))
             .unwrap_or_default();
         let what = what.replace('\n', " ");
+        // `mograph inspect g.mgb | head`: the reader left, so `println!` cannot write. That
+        // is the reader's choice, not a bug: stop quietly and successfully, as `cat` does.
+        if what.starts_with("failed printing to stdout") && what.contains("Broken pipe") {
+            std::process::exit(0);
+        }
         eprintln!("error: internal error: {what}{at} (this is a bug in mograph; please report it)");
     }));
     let cli = mograph::cli::Cli::parse();

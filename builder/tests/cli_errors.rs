@@ -213,6 +213,24 @@ fn demo_bad_data_folders() {
     }
 }
 
+/// A reader that stops early (`mograph inspect g.mgb | head -1`) is not a crash: the read
+/// end is closed before mograph writes anything, so its first line meets a broken pipe.
+#[test]
+fn a_closed_stdout_is_a_quiet_exit() {
+    let f = Files::new();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mograph"))
+        .args(["inspect", &f.p("graph.mgb")])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run mograph");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait for mograph");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{:?}: {err}", out.status);
+    assert!(err.is_empty(), "stderr: {err}");
+}
+
 #[test]
 fn usage_errors_are_not_crashes() {
     // clap's own messages span several lines; they must still be errors, not panics.
