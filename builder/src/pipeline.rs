@@ -97,6 +97,9 @@ pub struct LoadedDatabase {
     pub rotations: Option<crate::blob::SourceRotations>,
     /// Why there are no rotations, when they were not turned off.
     pub rotations_note: Option<String>,
+    /// The height every take's standing ankles were moved to
+    /// ([`ingest::floor::ANKLE_FLOOR_HEIGHT`]); `None` with `keep_heights`.
+    pub floor_height: Option<f32>,
 }
 
 impl LoadedDatabase {
@@ -127,6 +130,7 @@ impl LoadedDatabase {
                 .as_ref()
                 .map(|r| crate::rotations::subset(r, &lens, &keep)),
             rotations_note: self.rotations_note.clone(),
+            floor_height: self.floor_height,
         }
     }
 
@@ -301,6 +305,7 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
         skipped: scan.skipped,
         rotations,
         rotations_note,
+        floor_height: (!opts.keep_heights).then_some(ingest::floor::ANKLE_FLOOR_HEIGHT),
     })
 }
 
@@ -504,6 +509,7 @@ pub fn build_from(db: LoadedDatabase, opts: &BuildOptions) -> anyhow::Result<Bui
         transition_net: net.as_ref().map(|(b, _)| b.as_slice()),
         transition_report: report_row,
         rotations: db.rotations.as_ref(),
+        floor_height: db.floor_height,
     }
     .encode()?;
     timings.push(("encode", t.elapsed().as_secs_f64()));

@@ -37,9 +37,11 @@ impl std::str::FromStr for FrameRef {
     }
 }
 
-/// Loads a motion file as canonical positions at `fps` (frame-major, 17 joints), moved onto
-/// the common floor ([`ingest::floor`]).
-pub fn load_canonical(path: &Path, fps: f32) -> anyhow::Result<Vec<[f32; 3]>> {
+/// Loads a motion file as canonical positions at the blob's rate (frame-major, 17 joints),
+/// moved onto the floor the blob's takes were put on ([`ingest::floor`]), or at its recorded
+/// height when the blob kept its takes' heights (`mograph build --keep-heights`).
+pub fn load_canonical(path: &Path, blob: &Blob) -> anyhow::Result<Vec<[f32; 3]>> {
+    let fps = blob.fps();
     if !path.exists() {
         bail!("{}: no such file", path.display());
     }
@@ -50,14 +52,19 @@ pub fn load_canonical(path: &Path, fps: f32) -> anyhow::Result<Vec<[f32; 3]>> {
             ..Default::default()
         },
     )?;
-    // On the floor the default build puts its takes on, so a database frame read back
-    // from its file is the pose the blob holds.
-    Ok(ingest::floor::to_canonical_on_floor(&mut m)?.positions)
+    // On the blob's floor, so a database frame read back from its file is the pose the
+    // blob holds.
+    Ok(match blob.floor_height() {
+        Some(y) => ingest::floor::to_canonical_at(&mut m, y)?.positions,
+        None => ingest::canonical::to_canonical(&m)?.positions,
+    })
 }
 
-/// `count` frames ending at `r.frame` (clamped at the start of the file).
-pub fn load_frames(r: &FrameRef, fps: f32, count: usize) -> anyhow::Result<Vec<[f32; 3]>> {
-    let pos = load_canonical(&r.path, fps)?;
+/// `count` frames ending at `r.frame` (clamped at the start of the file), as
+/// [`load_canonical`] reads them for `blob`.
+pub fn load_frames(r: &FrameRef, blob: &Blob, count: usize) -> anyhow::Result<Vec<[f32; 3]>> {
+    let fps = blob.fps();
+    let pos = load_canonical(&r.path, blob)?;
     let j = canonical::JOINTS.len();
     let frames = pos.len() / j;
     if r.frame >= frames {

@@ -89,3 +89,39 @@ fn takes_are_moved_onto_one_floor_unless_heights_are_kept() {
         assert!((l - ANKLE_FLOOR_HEIGHT).abs() < 1e-5, "{l}");
     }
 }
+
+/// The query commands read pose files onto the floor the blob's takes stand on: a
+/// database frame read back from its file is the pose the blob holds, whether the build
+/// moved the takes onto one floor or kept their heights (`--keep-heights`; the blob says
+/// which in its `floor_height`).
+#[test]
+fn pose_files_are_read_onto_the_blobs_floor() {
+    use mograph::ingest::floor::ANKLE_FLOOR_HEIGHT;
+    let file = mograph_tests::bundled().join("131_03.bvh");
+    for keep_heights in [false, true] {
+        let opts = BuildOptions {
+            fps: Some(30.0),
+            keep_heights,
+            ..Default::default()
+        };
+        let db = pipeline::load(std::slice::from_ref(&file), &opts).unwrap();
+        let bytes = pipeline::build_from(db, &opts).unwrap().blob;
+        let blob = Blob::open(&bytes).unwrap();
+        let expected = (!keep_heights).then_some(ANKLE_FLOOR_HEIGHT);
+        assert_eq!(blob.floor_height(), expected);
+        let read = mograph::query::load_canonical(&file, &blob).unwrap();
+        let j = blob.joints();
+        let step = blob.header().pose_scale;
+        let mut pose = [[0.0f32; 3]; 17];
+        for f in [0, blob.frames() / 2, blob.frames() - 1] {
+            blob.pose(f, &mut pose).unwrap();
+            for (q, p) in pose.iter().enumerate().take(j) {
+                let dy = (p[1] - read[f * j + q][1]).abs();
+                assert!(
+                    dy <= step,
+                    "keep_heights {keep_heights}, frame {f}: {dy} m apart"
+                );
+            }
+        }
+    }
+}

@@ -199,6 +199,9 @@ pub struct BlobContents<'a> {
     pub transition_report: Option<[f32; 5]>,
     /// Local rotations on the source skeleton, frame for frame with `positions`.
     pub rotations: Option<&'a SourceRotations>,
+    /// The height the takes' standing ankles were moved to (one floor), `None` when they
+    /// keep their recorded heights.
+    pub floor_height: Option<f32>,
 }
 
 /// The source skeleton and its per-frame local rotations, for the `rotations` and
@@ -416,6 +419,10 @@ impl BlobContents<'_> {
             w.section(K::ROTATIONS, r.rotations_section());
             w.section(K::SOURCE_SKELETON, r.skeleton_section());
         }
+        if let Some(y) = self.floor_height {
+            anyhow::ensure!(y.is_finite(), "floor height {y} is not finite");
+            w.section(K::FLOOR_HEIGHT, f32s(&[y]));
+        }
         let legs = leg_chains(self.joint_names, self.parents, self.positions);
         if !legs.is_empty() {
             w.section(
@@ -555,6 +562,7 @@ pub fn tiny_example() -> Vec<u8> {
         transition_net: None,
         transition_report: None,
         rotations: Some(&rotations),
+        floor_height: Some(0.1),
     }
     .encode()
     .unwrap()
@@ -636,6 +644,7 @@ mod tests {
             (Some(0), Some(1))
         );
         assert_eq!(blob.rest_offset_set(75), None);
+        assert_eq!(blob.floor_height(), Some(0.1));
     }
 
     fn p_root(f: usize) -> [f32; 3] {

@@ -63,8 +63,8 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
     let bytes = read_blob(&a.graph)?;
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let frames = frames_for(a.seconds, blob.fps())?;
-    let start = query::load_frames(&a.from, blob.fps(), 1)?;
-    let end = query::load_frames(&a.to, blob.fps(), 1)?;
+    let start = query::load_frames(&a.from, &blob, 1)?;
+    let end = query::load_frames(&a.to, &blob, 1)?;
     let options = CompletionOptions {
         max_jumps: a.jumps,
         beam: a.beam,

@@ -56,6 +56,8 @@ pub struct Summary {
     pub penalty_curve: Vec<(usize, f32)>,
     /// The transition network, when the blob has one.
     pub transition_net: Option<NetInfo>,
+    /// Height (m) the takes' standing ankles were moved to; `None`: recorded heights kept.
+    pub floor_height: Option<f32>,
 }
 
 /// What `inspect` tells of the transition network.
@@ -155,6 +157,7 @@ pub fn summary(blob: &Blob) -> Summary {
             .collect(),
         penalty_curve: curve_points(blob),
         transition_net: net_info(blob),
+        floor_height: blob.floor_height(),
     }
 }
 
@@ -269,6 +272,12 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
         println!("  foot locking: no leg chains (restore locks no feet)");
     } else {
         println!("  foot locking: {}", legs.join("; "));
+    }
+    match s.floor_height {
+        Some(y) => println!(
+            "  floor: every take moved so its standing ankles are at {y:.3} m (query files too)"
+        ),
+        None => println!("  floor: takes keep their recorded heights (built with --keep-heights)"),
     }
     for (k, v) in &s.bytes_by_section {
         println!("    {k:<16} {v:>10}");

@@ -56,7 +56,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
     let bytes = read_blob(&a.graph)?;
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let horizon = frames_for(a.seconds, blob.fps())? - 1;
-    let history = query::load_frames(&a.history, blob.fps(), a.observed)?;
+    let history = query::load_frames(&a.history, &blob, a.observed)?;
     let options = PredictionOptions {
         max_jumps: a.jumps,
         search: if a.exact || blob.index().is_none() {

@@ -28,7 +28,7 @@ pub struct SearchArgs {
 pub fn run(a: SearchArgs) -> anyhow::Result<()> {
     let bytes = read_blob(&a.graph)?;
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let pose = query::load_frames(&a.pose, blob.fps(), 1)?;
+    let pose = query::load_frames(&a.pose, &blob, 1)?;
     let mode = if a.exact || blob.index().is_none() {
         SearchMode::Exact
     } else {

@@ -79,6 +79,7 @@ fn encode(r: &BuildReport, index: Option<&IndexContents>) -> anyhow::Result<Vec<
         transition_net: None,
         transition_report: None,
         rotations: None,
+        floor_height: r.db.floor_height,
     }
     .encode()
 }

@@ -61,9 +61,15 @@ pub fn raise(m: &mut Motion, dy: f32) {
 /// [`canonical::to_canonical`], with the source and its canonical copy both moved so the
 /// take's floor level is at [`ANKLE_FLOOR_HEIGHT`].
 pub fn to_canonical_on_floor(source: &mut Motion) -> Result<Motion, IngestError> {
+    to_canonical_at(source, ANKLE_FLOOR_HEIGHT)
+}
+
+/// [`to_canonical_on_floor`] with the floor level at `height` (a blob's
+/// `floor_height`).
+pub fn to_canonical_at(source: &mut Motion, height: f32) -> Result<Motion, IngestError> {
     let mut c = canonical::to_canonical(source)?;
     if let Some(level) = floor_level(&c.positions, c.skeleton.len()) {
-        let dy = ANKLE_FLOOR_HEIGHT - level;
+        let dy = height - level;
         raise(&mut c, dy);
         raise(source, dy);
     }

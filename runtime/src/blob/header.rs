@@ -62,6 +62,10 @@ impl SectionKind {
     /// Per leg: hip, knee and ankle joints and the ankle's rest height, for foot locking
     /// (layout in [`legs`](super::legs)).
     pub const LEG_CHAINS: Self = Self(24);
+    /// The height (`f32`, metres, Y up) the builder moved every take's standing ankles to,
+    /// so that all takes share one floor; absent when the takes keep their recorded
+    /// heights. Query poses from other files belong on the same floor.
+    pub const FLOOR_HEIGHT: Self = Self(25);
 
     /// A short name for messages.
     pub fn name(self) -> &'static str {
@@ -90,6 +94,7 @@ impl SectionKind {
             22 => "node_seq",
             23 => "transition_report",
             24 => "leg_chains",
+            25 => "floor_height",
             _ => "unknown",
         }
     }

@@ -186,6 +186,7 @@ pub struct Blob<'a> {
     transition_net: Option<TransitionNet<'a>>,
     rotations: Option<RotationsView<'a>>,
     legs: Legs,
+    floor_height: Option<f32>,
     bytes: &'a [u8],
 }
 
@@ -318,6 +319,7 @@ impl<'a> Blob<'a> {
             transition_net: None,
             rotations: RotationsView::open(bytes, h)?,
             legs: Legs::default(),
+            floor_height: None,
             header: header.clone(),
             bytes,
         };
@@ -330,6 +332,14 @@ impl<'a> Blob<'a> {
         blob.transition_net = blob.open_transition_net()?;
         if let Some(l) = section(bytes, &blob.header, K::LEG_CHAINS) {
             blob.legs = Legs::parse(l, joints as usize, |j| blob.parents.get(j))?;
+        }
+        if let Some(f) = section(bytes, &blob.header, K::FLOOR_HEIGHT) {
+            let s = LeSlice::<f32>::new(f);
+            blob.floor_height = match (s.len(), s.get(0)) {
+                (1, Some(y)) if y.is_finite() => Some(y),
+                (1, _) => return Err(invalid(K::FLOOR_HEIGHT, 0, "not finite")),
+                _ => return Err(invalid(K::FLOOR_HEIGHT, 0, "must hold one f32")),
+            };
         }
         Ok(blob)
     }
@@ -626,6 +636,13 @@ impl<'a> Blob<'a> {
             int8: s.get(3)?,
             train_seconds: s.get(4)?,
         })
+    }
+
+    /// The height (metres) the builder put every take's standing ankles at, so that all
+    /// takes stand on one floor; `None` when the takes kept their recorded heights (a
+    /// query pose from another file should then be moved onto this floor too).
+    pub fn floor_height(&self) -> Option<f32> {
+        self.floor_height
     }
 
     /// The decoded header.
