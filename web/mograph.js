@@ -41,6 +41,8 @@ export class Mograph {
     this.joints = x.mograph_blob_joints(this.h);
     this.frames = x.mograph_blob_frames(this.h);
     this.fps = x.mograph_blob_fps(this.h);
+    // The floor the takes stand on (m; NaN when they keep their recorded heights).
+    this.floorHeight = x.mograph_blob_floor_height(this.h);
     this.blobBytes = blobBytes.length;
     const p = this.alloc(this.joints * 4);
     this.check(x.mograph_blob_parents(this.h, p, this.joints), 'mograph_blob_parents');

@@ -251,6 +251,14 @@ uint32_t mograph_blob_nodes(const struct MographBlob *h);
 // `h` is NULL or a handle from [`mograph_blob_open`].
 float mograph_blob_fps(const struct MographBlob *h);
 
+// The height (metres, Y up) the builder moved every take's standing ankles to, so that
+// all takes share one floor; NaN when the takes kept their recorded heights (built with
+// `--keep-heights`) or for a NULL handle. Poses a host passes in belong on this floor.
+//
+// # Safety
+// `h` is NULL or a handle from [`mograph_blob_open`].
+float mograph_blob_floor_height(const struct MographBlob *h);
+
 // Sequences (takes) in the database (0 for a NULL handle).
 //
 // # Safety

@@ -283,6 +283,20 @@ pub unsafe extern "C" fn mograph_blob_fps(h: *const MographBlob) -> f32 {
     unsafe { blob(h) }.map_or(0.0, |b| b.fps())
 }
 
+/// The height (metres, Y up) the builder moved every take's standing ankles to, so that
+/// all takes share one floor; NaN when the takes kept their recorded heights (built with
+/// `--keep-heights`) or for a NULL handle. Poses a host passes in belong on this floor.
+///
+/// # Safety
+/// `h` is NULL or a handle from [`mograph_blob_open`].
+#[no_mangle]
+pub unsafe extern "C" fn mograph_blob_floor_height(h: *const MographBlob) -> f32 {
+    unsafe { blob(h) }
+        .ok()
+        .and_then(|b| b.floor_height())
+        .unwrap_or(f32::NAN)
+}
+
 /// Sequences (takes) in the database (0 for a NULL handle).
 ///
 /// # Safety

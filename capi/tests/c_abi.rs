@@ -59,6 +59,12 @@ fn flatten(g: &Golden) -> String {
     let mut s = String::new();
     let t = g.tolerance;
     let _ = writeln!(s, "joints {}", g.joints);
+    let blob = mograph_golden::blob_bytes(g);
+    let floor = mograph_runtime::Blob::open(&blob)
+        .expect("golden blob")
+        .floor_height();
+    // -1 for a blob that keeps its takes' heights (the C side then expects NaN).
+    let _ = writeln!(s, "floor {:e}", floor.unwrap_or(-1.0));
     let _ = writeln!(
         s,
         "tolerance {:e} {:e} {:e}",

@@ -343,6 +343,15 @@ int main(int argc, char **argv) {
   size_t joints = read_u();
   CHECK(mograph_blob_joints(blob) == joints, "joints %u, expected %zu",
         mograph_blob_joints(blob), joints);
+  expect_word("floor");
+  {
+    float floor_height = read_f(); /* -1: the blob keeps its takes' heights (NaN) */
+    float got = mograph_blob_floor_height(blob);
+    if (floor_height < 0) CHECK(got != got, "floor height %g, expected NaN", got);
+    else CHECK(got == floor_height, "floor height %g, expected %g", got, floor_height);
+    float none = mograph_blob_floor_height(NULL);
+    CHECK(none != none, "floor height of NULL %g, expected NaN", none);
+  }
   size_t pose_len = joints * 3;
   printf("blob: %zu bytes, %u frames, %u joints, %u nodes, %.0f fps\n", len,
          mograph_blob_frames(blob), mograph_blob_joints(blob), mograph_blob_nodes(blob),
