@@ -13,12 +13,9 @@
 //   reads as missing); float arithmetic is not linted (it cannot trap).
 // Unit tests (`cfg(test)`) may unwrap and index freely.
 //
-// Modules still being written may opt out on their declaration until they are cleaned up,
-// e.g. the transition network (`runtime/src/transition/`, on another branch) lands as
-//     #[allow(clippy::indexing_slicing, clippy::arithmetic_side_effects)] // TODO(issue 7)
-//     pub mod transition;
-// (an inner `#![allow(...)]` at the top of `transition/mod.rs` works too); `deny`, unlike
-// `forbid`, can be overridden that way.
+// A module may opt out of one lint on its declaration, with the reason beside it (the
+// transition network below does for integer arithmetic); `deny`, unlike `forbid`, can be
+// overridden that way.
 #![cfg_attr(
     not(test),
     deny(
@@ -40,9 +37,11 @@ pub use blob::Blob;
 pub use error::BlobError;
 pub mod arena;
 pub mod search;
+#[cfg(test)]
+mod test_rng;
 // Integer arithmetic here works on layer sizes that `TransitionNet::parse` bounds (joints
 // <= 64, hidden <= 512, blocks <= 32, window <= 384 frames), so it cannot overflow; the
-// checked rewrite is still to do (issue 7). Indexing, unwrap and panic lints do apply.
+// checked rewrite was not done. Indexing, unwrap and panic lints do apply.
 #[allow(clippy::arithmetic_side_effects)]
 pub mod transition;
 

@@ -164,13 +164,8 @@ mod code_tests {
 
     #[test]
     fn hamming_over_two_words_is_the_per_bit_count() {
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut rng = crate::test_rng::XorShift(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.next_u64();
         for bits in [1u8, 12, 24, 48, 63, 64, 65, 72, 96, 127, 128] {
             let m = code_mask(bits);
             for _ in 0..200 {

@@ -535,13 +535,8 @@ mod tests {
     #[test]
     fn smallest_three_error_is_within_the_bound() {
         // xorshift: deterministic random rotations, plus the axes and near-ties.
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.signed_unit();
         let mut worst = 0.0f64;
         let fixed: [[f32; 4]; 5] = [
             [1.0, 0.0, 0.0, 0.0],

@@ -490,13 +490,8 @@ mod tests {
     #[test]
     fn scan_shortlists_the_members_with_the_smallest_hamming_distance() {
         use crate::blob::hamming_words;
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut rng = crate::test_rng::XorShift(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.next_u64();
         for (words, members, keep) in [
             (1usize, 1usize, 4usize),
             (1, 200, 16),
