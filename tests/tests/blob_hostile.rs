@@ -141,6 +141,51 @@ fn corrupt_rotation_sections_are_errors() {
     }
 }
 
+/// A floor height that is not finite or not one `f32` is an error; without the section the
+/// blob opens with no floor.
+#[test]
+fn corrupt_floor_height_is_an_error() {
+    use mograph_runtime::blob::SectionKind;
+    use mograph_runtime::BlobError;
+    let bytes = tiny_example();
+    let (h, start) = split(&bytes);
+    assert_eq!(Blob::open(&bytes).unwrap().floor_height(), Some(0.1));
+    let floor = *h
+        .sections
+        .iter()
+        .find(|s| s.kind == SectionKind::FLOOR_HEIGHT)
+        .unwrap();
+    let at = floor.offset as usize;
+    for bad in [f32::NAN, f32::INFINITY] {
+        let mut b = bytes.clone();
+        b[at..at + 4].copy_from_slice(&bad.to_le_bytes());
+        let err = Blob::open(&reassemble(&b, h.clone(), start).unwrap()).err();
+        assert!(
+            matches!(
+                err,
+                Some(BlobError::Invalid {
+                    kind: SectionKind::FLOOR_HEIGHT,
+                    ..
+                })
+            ),
+            "{bad}: {err:?}"
+        );
+    }
+    let mut short = h.clone();
+    short
+        .sections
+        .iter_mut()
+        .find(|s| s.kind == SectionKind::FLOOR_HEIGHT)
+        .unwrap()
+        .len = 3;
+    assert!(Blob::open(&reassemble(&bytes, short, start).unwrap()).is_err());
+    let mut none = h.clone();
+    none.sections
+        .retain(|s| s.kind != SectionKind::FLOOR_HEIGHT);
+    let blob_bytes = reassemble(&bytes, none, start).unwrap();
+    assert_eq!(Blob::open(&blob_bytes).unwrap().floor_height(), None);
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(2000))]
 

@@ -334,11 +334,14 @@ impl<'a> Blob<'a> {
             blob.legs = Legs::parse(l, joints as usize, |j| blob.parents.get(j))?;
         }
         if let Some(f) = section(bytes, &blob.header, K::FLOOR_HEIGHT) {
-            let s = LeSlice::<f32>::new(f);
-            blob.floor_height = match (s.len(), s.get(0)) {
-                (1, Some(y)) if y.is_finite() => Some(y),
-                (1, _) => return Err(invalid(K::FLOOR_HEIGHT, 0, "not finite")),
-                _ => return Err(invalid(K::FLOOR_HEIGHT, 0, "must hold one f32")),
+            let y = match f.len() {
+                4 => LeSlice::<f32>::new(f).get(0),
+                _ => None,
+            };
+            blob.floor_height = match y {
+                Some(y) if y.is_finite() => Some(y),
+                Some(_) => return Err(invalid(K::FLOOR_HEIGHT, 0, "not finite")),
+                None => return Err(invalid(K::FLOOR_HEIGHT, 0, "must be one f32 (4 bytes)")),
             };
         }
         Ok(blob)
@@ -638,9 +641,9 @@ impl<'a> Blob<'a> {
         })
     }
 
-    /// The height (metres) the builder put every take's standing ankles at, so that all
-    /// takes stand on one floor; `None` when the takes kept their recorded heights (a
-    /// query pose from another file should then be moved onto this floor too).
+    /// `Some(h)`: the builder moved every take up or down until its standing ankles were
+    /// at `h` metres, so that all takes stand on one floor (a pose from another file
+    /// belongs on this floor too). `None`: the takes kept their recorded heights.
     pub fn floor_height(&self) -> Option<f32> {
         self.floor_height
     }
