@@ -3,7 +3,7 @@
 
 use mograph::ingest::{self, canonical, LoadOptions};
 use mograph::pipeline::{self, BuildOptions};
-use mograph_runtime::blob::{align_up, Header, PREFIX_LEN};
+use mograph_runtime::blob::{align_up, Header, Section, SectionKind, PREFIX_LEN};
 use std::path::PathBuf;
 
 /// The bundled CMU BVH folder.
@@ -144,6 +144,24 @@ pub fn split(bytes: &[u8]) -> (Header, usize) {
     let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let header: Header = postcard::from_bytes(&bytes[PREFIX_LEN..PREFIX_LEN + hl]).unwrap();
     (header, align_up(PREFIX_LEN + hl).unwrap())
+}
+
+/// The header's entry for section `kind` (panics if the blob has none).
+pub fn section(header: &Header, kind: SectionKind) -> Section {
+    *header
+        .sections
+        .iter()
+        .find(|s| s.kind == kind)
+        .unwrap_or_else(|| panic!("no {} section", kind.name()))
+}
+
+/// [`section`], to edit.
+pub fn section_mut(header: &mut Header, kind: SectionKind) -> &mut Section {
+    header
+        .sections
+        .iter_mut()
+        .find(|s| s.kind == kind)
+        .unwrap_or_else(|| panic!("no {} section", kind.name()))
 }
 
 /// `bytes` with `header` re-encoded in front of its payload (which starts at

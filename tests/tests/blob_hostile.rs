@@ -2,7 +2,7 @@
 
 use mograph::blob::tiny_example;
 use mograph_runtime::Blob;
-use mograph_tests::{reassemble, split};
+use mograph_tests::{reassemble, section, section_mut, split};
 use proptest::prelude::*;
 
 /// Touches every accessor of an opened blob so a bad view would show up as a panic.
@@ -99,16 +99,8 @@ fn corrupt_rotation_sections_are_errors() {
     use mograph_runtime::blob::SectionKind;
     let bytes = tiny_example();
     let (h, start) = split(&bytes);
-    let skel = *h
-        .sections
-        .iter()
-        .find(|s| s.kind == SectionKind::SOURCE_SKELETON)
-        .unwrap();
-    let rot = *h
-        .sections
-        .iter()
-        .find(|s| s.kind == SectionKind::ROTATIONS)
-        .unwrap();
+    let skel = section(&h, SectionKind::SOURCE_SKELETON);
+    let rot = section(&h, SectionKind::ROTATIONS);
     let mut rejected = 0;
     // Every byte of the skeleton section set to a few hostile values.
     for at in 0..skel.len as usize {
@@ -133,7 +125,7 @@ fn corrupt_rotation_sections_are_errors() {
         (SectionKind::SOURCE_SKELETON, 1),
     ] {
         let mut h2 = h.clone();
-        h2.sections.iter_mut().find(|s| s.kind == kind).unwrap().len -= delta;
+        section_mut(&mut h2, kind).len -= delta;
         assert!(Blob::open(&reassemble(&bytes, h2, start).unwrap()).is_err());
         let mut h3 = h.clone();
         h3.sections.retain(|s| s.kind != kind);
@@ -150,11 +142,7 @@ fn corrupt_floor_height_is_an_error() {
     let bytes = tiny_example();
     let (h, start) = split(&bytes);
     assert_eq!(Blob::open(&bytes).unwrap().floor_height(), Some(0.1));
-    let floor = *h
-        .sections
-        .iter()
-        .find(|s| s.kind == SectionKind::FLOOR_HEIGHT)
-        .unwrap();
+    let floor = section(&h, SectionKind::FLOOR_HEIGHT);
     let at = floor.offset as usize;
     for bad in [f32::NAN, f32::INFINITY] {
         let mut b = bytes.clone();
@@ -172,12 +160,7 @@ fn corrupt_floor_height_is_an_error() {
         );
     }
     let mut short = h.clone();
-    short
-        .sections
-        .iter_mut()
-        .find(|s| s.kind == SectionKind::FLOOR_HEIGHT)
-        .unwrap()
-        .len = 3;
+    section_mut(&mut short, SectionKind::FLOOR_HEIGHT).len = 3;
     assert!(Blob::open(&reassemble(&bytes, short, start).unwrap()).is_err());
     let mut none = h.clone();
     none.sections

@@ -9,7 +9,7 @@ use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::search::PathPlan;
 use mograph_runtime::{Arena, Blob, BlobError};
 use mograph_tests::{dist, exact_completions, graph_without_held_out, held_out_take};
-use mograph_tests::{reassemble, split};
+use mograph_tests::{reassemble, section, section_mut, split};
 
 /// The exact-search completions the tests restore (see [`exact_completions`]).
 fn completions(blob: &Blob, start: &[[f32; 3]], end: &[[f32; 3]], frames: u32) -> Vec<PathPlan> {
@@ -56,11 +56,7 @@ fn the_builder_stores_both_legs_of_the_canonical_skeleton() {
 fn corrupt_leg_chains_are_errors_and_a_blob_without_them_locks_nothing() {
     let bytes = graph_without_held_out();
     let (h, start) = split(&bytes);
-    let sec = *h
-        .sections
-        .iter()
-        .find(|s| s.kind == SectionKind::LEG_CHAINS)
-        .unwrap();
+    let sec = section(&h, SectionKind::LEG_CHAINS);
     let at = sec.offset as usize;
     // A knee that is not the ankle's parent, a joint past the end, a NaN rest height, a
     // reserved field set: each is an error naming the section.
@@ -87,11 +83,7 @@ fn corrupt_leg_chains_are_errors_and_a_blob_without_them_locks_nothing() {
     }
     // A length that is not whole records.
     let mut h2 = h.clone();
-    h2.sections
-        .iter_mut()
-        .find(|s| s.kind == SectionKind::LEG_CHAINS)
-        .unwrap()
-        .len -= 1;
+    section_mut(&mut h2, SectionKind::LEG_CHAINS).len -= 1;
     assert!(Blob::open(&reassemble(&bytes, h2, start).unwrap()).is_err());
     // Every byte set to hostile values: an error or a blob that restores without panic.
     let (take, j) = held_out_take();

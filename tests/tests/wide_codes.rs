@@ -7,7 +7,7 @@ use mograph::pipeline::{self, BuildOptions};
 use mograph_runtime::blob::{code_mask, hamming, Code, Header, SectionKind, MAX_CODE_WORDS};
 use mograph_runtime::search::{PoseMatch, PoseSearchJob, SearchMode};
 use mograph_runtime::{Arena, Blob, BlobError};
-use mograph_tests::split;
+use mograph_tests::{section, section_mut, split};
 use std::path::PathBuf;
 
 /// [`mograph_tests::reassemble`]; every header edit here fits before the payload.
@@ -147,11 +147,7 @@ fn inconsistent_code_sections_are_errors() {
     let bytes = blob96();
     let (h, start) = split(bytes);
     assert!(Blob::open(&reassemble(bytes, h.clone(), start)).is_ok());
-    let codes = *h
-        .sections
-        .iter()
-        .find(|s| s.kind == SectionKind::CLUSTER_CODES)
-        .unwrap();
+    let codes = section(&h, SectionKind::CLUSTER_CODES);
     let with_bits = |bits: u8| {
         let mut h2 = h.clone();
         h2.code_bits = bits;
@@ -193,11 +189,7 @@ fn inconsistent_code_sections_are_errors() {
     // The code section a word short, a member short, or missing.
     for cut in [8u32, 16, codes.len] {
         let mut h2 = h.clone();
-        let s = h2
-            .sections
-            .iter_mut()
-            .find(|s| s.kind == SectionKind::CLUSTER_CODES)
-            .unwrap();
+        let s = section_mut(&mut h2, SectionKind::CLUSTER_CODES);
         s.len -= cut;
         assert!(
             matches!(
