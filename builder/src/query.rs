@@ -267,7 +267,9 @@ pub fn predict_with(
     last_rotations: Option<&[[f32; 4]]>,
 ) -> anyhow::Result<Vec<Motion>> {
     let j = blob.joints();
-    let mut arena = vec![0u8; PredictionJob::arena_bytes(&options)];
+    let bytes = PredictionJob::arena_bytes(&options)
+        .saturating_add(PredictionJob::cache_bytes(&options, k, j));
+    let mut arena = vec![0u8; bytes];
     let mut plans = vec![PathPlan::default(); k];
     let n = PredictionJob {
         blob,

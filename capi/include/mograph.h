@@ -376,6 +376,17 @@ enum MographStatus mograph_prediction_options_default(struct MographPredictionOp
 // `options` is NULL or readable.
 size_t mograph_prediction_arena_bytes(const struct MographPredictionOptions *options);
 
+// Extra arena bytes (beyond [`mograph_prediction_arena_bytes`]) with which
+// [`mograph_predict`] for `k` futures on blob `h` keeps the sampled poses of the futures
+// its diversity pass compares instead of rebuilding them: several times faster, with the
+// same answers with all, part or none of it (0 for NULL or invalid arguments).
+//
+// # Safety
+// `h` is NULL or a handle from [`mograph_blob_open`]; `options` is NULL or readable.
+size_t mograph_prediction_cache_bytes(const struct MographBlob *h,
+                                      const struct MographPredictionOptions *options,
+                                      size_t k);
+
 // Prediction: up to `out_cap` different futures of `horizon` frames after the observed
 // frames `history` (`history_len` floats: whole poses, oldest first), best first, into
 // `out`; `*found` gets how many. Each path starts on the database frame matched to the

@@ -919,6 +919,28 @@ pub unsafe extern "C" fn mograph_prediction_arena_bytes(
     }
 }
 
+/// Extra arena bytes (beyond [`mograph_prediction_arena_bytes`]) with which
+/// [`mograph_predict`] for `k` futures on blob `h` keeps the sampled poses of the futures
+/// its diversity pass compares instead of rebuilding them: several times faster, with the
+/// same answers with all, part or none of it (0 for NULL or invalid arguments).
+///
+/// # Safety
+/// `h` is NULL or a handle from [`mograph_blob_open`]; `options` is NULL or readable.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_prediction_cache_bytes(
+    h: *const MographBlob,
+    options: *const MographPredictionOptions,
+    k: usize,
+) -> usize {
+    let Ok(blob) = (unsafe { blob(h) }) else {
+        return 0;
+    };
+    match unsafe { read(options) }.and_then(|o| o.to_runtime()) {
+        Ok(o) => PredictionJob::cache_bytes(&o, k, blob.joints()),
+        Err(_) => 0,
+    }
+}
+
 /// Prediction: up to `out_cap` different futures of `horizon` frames after the observed
 /// frames `history` (`history_len` floats: whole poses, oldest first), best first, into
 /// `out`; `*found` gets how many. Each path starts on the database frame matched to the

@@ -64,6 +64,23 @@ impl<'a> Arena<'a> {
             given: self.capacity,
         })
     }
+
+    /// A zeroed slice of at most `n` values of `T`: as many as the rest of the buffer
+    /// holds (possibly none). For optional working memory, such as a cache that only
+    /// makes a query faster.
+    pub fn take_up_to<T: Pod>(&mut self, n: usize) -> &'a mut [T] {
+        let size = core::mem::size_of::<T>().max(1);
+        let pad = self.rest.as_ptr().align_offset(core::mem::align_of::<T>());
+        let fit = self
+            .rest
+            .len()
+            .checked_sub(pad)
+            .and_then(|room| room.checked_div(size))
+            .unwrap_or(0)
+            .min(n);
+        // `fit` values plus the padding fit by construction, so `take` cannot fail here.
+        self.take::<T>(fit).unwrap_or_default()
+    }
 }
 
 /// Adds up arena requests without memory: `bytes()` is enough for the same sequence of
@@ -110,6 +127,22 @@ mod tests {
             z[1] = 9;
             assert!(a.used() <= plan.bytes());
         }
+    }
+
+    #[test]
+    fn take_up_to_gives_what_fits() {
+        let mut storage = [0u8; 64];
+        let mut a = Arena::new(&mut storage[1..]);
+        assert_eq!(a.take::<u8>(2).unwrap().len(), 2);
+        // 61 bytes left, the first 1 to 4 of them padding for u32.
+        let x = a.take_up_to::<u32>(1000);
+        assert!((14..=15).contains(&x.len()), "{}", x.len());
+        assert!(x.iter().all(|v| *v == 0));
+        assert!(a.take_up_to::<u64>(10).is_empty());
+        let mut storage = [0u8; 64];
+        let mut a = Arena::new(&mut storage);
+        assert_eq!(a.take_up_to::<u8>(10).len(), 10);
+        assert_eq!(a.take_up_to::<u8>(100).len(), 54);
     }
 
     #[test]

@@ -185,6 +185,61 @@ fn prediction_gives_diverse_futures_that_grow_with_jumps() {
     assert!(apd_by_j[2] >= apd_by_j[0], "{apd_by_j:?}");
 }
 
+/// The diversity pass's cache of sampled poses only saves time: with none of it, part of
+/// it or all of it, every window gets the same futures. (A wrong slot or a stale entry
+/// would change the distances, so the picks.)
+#[test]
+fn prediction_answers_do_not_depend_on_the_cache() {
+    use mograph_runtime::search::{PredictionJob, PredictionOptions};
+    const K: usize = 20;
+    let bytes = graph_without_held_out();
+    let blob = Blob::open(&bytes).unwrap();
+    let (take, j) = held_out_take();
+    let frames = take.len() / j;
+    let options = PredictionOptions {
+        max_jumps: 3,
+        search: SearchMode::Exact,
+        ..Default::default()
+    };
+    let base = PredictionJob::arena_bytes(&options);
+    let cache = PredictionJob::cache_bytes(&options, K, j);
+    assert!(cache > 0);
+    let mut compared = 0;
+    for i in 1..=3 {
+        let end = 10 + i * (frames - 10) / 4;
+        let history = &take[(end - 10) * j..end * j];
+        let run = |bytes: usize| {
+            let mut buf = vec![0u8; bytes];
+            let mut plans = vec![PathPlan::default(); K];
+            let n = PredictionJob {
+                blob: &blob,
+                history,
+                horizon: 60,
+                options,
+                out: &mut plans,
+            }
+            .run(&mut Arena::new(&mut buf))
+            .unwrap();
+            plans.truncate(n);
+            plans
+        };
+        let none = run(base);
+        assert!(!none.is_empty());
+        assert_eq!(
+            run(base + cache / 3),
+            none,
+            "window ending at {end}, a third cached"
+        );
+        assert_eq!(
+            run(base + cache),
+            none,
+            "window ending at {end}, all cached"
+        );
+        compared += none.len();
+    }
+    assert!(compared >= 3 * K / 2, "{compared} futures compared");
+}
+
 /// Futures of 2 s from several windows of the held-out take, for J = 0, 2, 4.
 ///
 /// Filling: with K = 50 every window gets as many as a run with room for 1000 finds (all

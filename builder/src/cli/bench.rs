@@ -349,7 +349,9 @@ fn predictions(
         let (mut n_sum, mut full, mut apd_sum, mut times) = (0usize, 0usize, 0.0f64, Vec::new());
         for h in &histories {
             let t = Instant::now();
-            let mut arena = vec![0u8; PredictionJob::arena_bytes(&options)];
+            let bytes = PredictionJob::arena_bytes(&options)
+                .saturating_add(PredictionJob::cache_bytes(&options, 50, blob.joints()));
+            let mut arena = vec![0u8; bytes];
             let mut plans = vec![PathPlan::default(); 50];
             let n = PredictionJob {
                 blob: &blob,

@@ -276,6 +276,19 @@ static void run_prediction(const MographBlob *blob, size_t pose_len) {
   CHECK(st == MOGRAPH_STATUS_ARENA_TOO_SMALL, "%s: 16-byte arena gave %d", name, (int)st);
   OK(mograph_predict(blob, history, history_len, horizon, &o, arena, need, paths, k, &found));
   printf("%s: %zu futures, best cost %.6f\n", name, found, found ? paths[0].cost : 0.0f);
+  /* With the cache of sampled poses the same futures come back. */
+  size_t cache = mograph_prediction_cache_bytes(blob, &o, k);
+  CHECK(cache > 0 || o.spread_pool == 0, "%s: no cache size", name);
+  CHECK(mograph_prediction_cache_bytes(NULL, &o, k) == 0, "%s: cache size for NULL", name);
+  uint8_t *big = xmalloc(need + cache);
+  MographPath *cached = xmalloc(k * sizeof *cached);
+  size_t found_cached = 0;
+  OK(mograph_predict(blob, history, history_len, horizon, &o, big, need + cache, cached, k,
+                     &found_cached));
+  CHECK(found_cached == found && memcmp(cached, paths, found * sizeof *paths) == 0,
+        "%s: other futures with the cache (%zu, %zu)", name, found_cached, found);
+  free(cached);
+  free(big);
   /* A prediction restores from the last observed pose, with no end pose. */
   const float *last = history + (observed - 1) * pose_len;
   check_paths(name, blob, paths, found, last, NULL, pose_len, &r);

@@ -377,6 +377,9 @@ pub fn search(
         let step = arena.take::<u8>(ids)?;
         let seen = arena.take::<u32>(ids)?;
         turn.fill([[0.0; 2]; SAMPLES]);
+        let quota = out.len().saturating_mul(p.spread_pool as usize);
+        let stride = cache_stride(blob.joints());
+        let cache = arena.take_up_to::<[f32; 3]>(cache_points(heaps, quota.min(cap), stride));
         let mut futures = PlanFutures {
             blob,
             entries,
@@ -389,8 +392,10 @@ pub fn search(
             turn,
             reference: [[0.0; 3]; MAX_JOINTS],
             have_reference: false,
+            cache,
+            stride,
+            quota,
         };
-        let quota = out.len().saturating_mul(p.spread_pool as usize);
         return Ok(spread::select(
             &mut futures,
             quota,
@@ -462,6 +467,37 @@ fn push_done(done: &mut [Done], done_len: &mut [usize], cap: usize, h: usize, d:
 /// Poses per future that the diversity pass compares, evenly spaced, the last one last.
 const SAMPLES: usize = 4;
 
+/// Points one cached future takes: its sampled poses (`joints` each), then a flag (`[1, 1,
+/// 1]`: kept).
+fn cache_stride(joints: usize) -> usize {
+    SAMPLES.saturating_mul(joints).saturating_add(1)
+}
+
+/// Points a cache of every pool future takes: `levels` levels of `pool` futures.
+fn cache_points(levels: usize, pool: usize, stride: usize) -> usize {
+    levels.saturating_mul(pool).saturating_mul(stride)
+}
+
+/// Extra arena bytes (beyond [`BeamParams::arena`]) with which the diversity pass keeps
+/// the sampled poses of every pool future instead of rebuilding them for each distance:
+/// faster, with the same answers. Any part of it helps; none is needed.
+pub fn spread_cache_bytes(p: &BeamParams, k: usize, joints: usize) -> usize {
+    if p.spread_pool == 0 {
+        return 0;
+    }
+    let levels = (p.max_jumps as usize).saturating_add(1);
+    let pool = k
+        .saturating_mul(p.spread_pool as usize)
+        .min(p.finished as usize);
+    let mut plan = ArenaPlan::default();
+    plan.take::<[f32; 3]>(cache_points(
+        levels,
+        pool,
+        cache_stride(joints.min(MAX_JOINTS)),
+    ));
+    plan.bytes()
+}
+
 /// The finished paths of a horizon search, for [`spread::select`]: path `level * cap + i`
 /// is `done[level * cap + i]`.
 ///
@@ -484,6 +520,38 @@ struct PlanFutures<'a, 'b> {
     turn: &'a mut [[[f32; 2]; SAMPLES]],
     reference: [[f32; 3]; MAX_JOINTS],
     have_reference: bool,
+    /// The sampled poses of pool futures, [`cache_stride`] points each: path `level * cap +
+    /// i` (`i < quota`) in slot `level * quota + i`, when the arena had room for it.
+    cache: &'a mut [[f32; 3]],
+    stride: usize,
+    quota: usize,
+}
+
+impl PlanFutures<'_, '_> {
+    /// The cache slot of path `id`, if it has one.
+    fn slot(&self, id: usize) -> Option<&[[f32; 3]]> {
+        let (level, i) = (id.checked_div(self.cap)?, id.checked_rem(self.cap)?);
+        if i >= self.quota {
+            return None;
+        }
+        let at = level
+            .checked_mul(self.quota)?
+            .checked_add(i)?
+            .checked_mul(self.stride)?;
+        self.cache.get(at..at.checked_add(self.stride)?)
+    }
+
+    fn slot_mut(&mut self, id: usize) -> Option<&mut [[f32; 3]]> {
+        let (level, i) = (id.checked_div(self.cap)?, id.checked_rem(self.cap)?);
+        if i >= self.quota {
+            return None;
+        }
+        let at = level
+            .checked_mul(self.quota)?
+            .checked_add(i)?
+            .checked_mul(self.stride)?;
+        self.cache.get_mut(at..at.checked_add(self.stride)?)
+    }
 }
 
 impl spread::Futures for PlanFutures<'_, '_> {
@@ -554,6 +622,20 @@ impl spread::Futures for PlanFutures<'_, '_> {
         if let Some(slot) = self.turn.get_mut(id) {
             *slot = t;
         }
+        // Keep the sampled poses when the cache has a slot for this path.
+        if self.slot(id).is_none() {
+            return;
+        }
+        let mut point = [[[0.0f32; 3]; MAX_JOINTS]; SAMPLES];
+        let kept = spread::Futures::point(self, id, &mut point);
+        if let Some((flag, poses)) = self.slot_mut(id).and_then(|s| s.split_last_mut()) {
+            for (dst, pose) in poses.chunks_exact_mut(j.max(1)).zip(point.iter()) {
+                for (d, p) in dst.iter_mut().zip(pose.iter()) {
+                    *d = *p;
+                }
+            }
+            *flag = if kept { [1.0; 3] } else { [0.0; 3] };
+        }
     }
 
     fn point(&self, id: usize, out: &mut Self::Point) -> bool {
@@ -577,15 +659,50 @@ impl spread::Futures for PlanFutures<'_, '_> {
         let j = self.blob.joints();
         let mut dist = 0.0f32;
         for (pa, pb) in a.iter().zip(b.iter()) {
-            let mut sq = 0.0f32;
-            for (x, y) in pa.iter().zip(pb.iter()).take(j) {
-                let (dx, dy, dz) = (x[0] - y[0], x[1] - y[1], x[2] - y[2]);
-                sq += dx * dx + dy * dy + dz * dz;
-            }
+            let sq = sum_sq_diff(pa.get(..j).unwrap_or(&[]), pb.get(..j).unwrap_or(&[]));
             dist += libm::sqrtf(sq / j.max(1) as f32);
         }
         dist
     }
+
+    fn cached_dist(&self, id: usize, p: &Self::Point) -> Option<f32> {
+        let slot = self.slot(id)?;
+        let (flag, poses) = slot.split_last()?;
+        if *flag != [1.0; 3] {
+            return None;
+        }
+        // The same sums in the same order as `dist`, so the same value to the last bit.
+        let j = self.blob.joints();
+        let mut dist = 0.0f32;
+        for (pa, pb) in poses.chunks_exact(j.max(1)).zip(p.iter()) {
+            let sq = sum_sq_diff(pa, pb.get(..j).unwrap_or(&[]));
+            dist += libm::sqrtf(sq / j.max(1) as f32);
+        }
+        Some(dist)
+    }
+}
+
+/// Sum of squared differences of two poses' coordinates (as many joints as the shorter
+/// has). Eight running sums over the flat coordinates, added up in a fixed order: the
+/// compiler turns the loop into vector code, and the result is the same on every target.
+fn sum_sq_diff(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    let n = a.len().min(b.len());
+    let a: &[f32] = bytemuck::cast_slice(a.get(..n).unwrap_or(&[]));
+    let b: &[f32] = bytemuck::cast_slice(b.get(..n).unwrap_or(&[]));
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (xa, xb) in ca.zip(cb) {
+        for ((s, x), y) in acc.iter_mut().zip(xa).zip(xb) {
+            let d = x - y;
+            *s += d * d;
+        }
+    }
+    for ((s, x), y) in acc.iter_mut().zip(ra).zip(rb) {
+        let d = x - y;
+        *s += d * d;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
 }
 
 /// Frame offset along a path of `total` frames of sample `i` (the last sample is the

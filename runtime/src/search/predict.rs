@@ -154,6 +154,15 @@ impl PredictionJob<'_, '_, '_> {
             .saturating_add(PoseSearchJob::arena_bytes(options.search))
     }
 
+    /// Arena bytes beyond [`Self::arena_bytes`] with which the diversity pass keeps the
+    /// sampled poses of every future it pools instead of rebuilding them for each
+    /// distance, for `k` futures of poses of `joints` joints (the blob's). It only makes
+    /// the query faster (most of a prediction's time is that pass): the answers are the
+    /// same with all, part or none of it, so a caller short of memory can leave it out.
+    pub fn cache_bytes(options: &PredictionOptions, k: usize, joints: usize) -> usize {
+        beam::spread_cache_bytes(&options.beam_params(), k, joints)
+    }
+
     /// Runs the search; returns how many futures were found.
     pub fn run(self, arena: &mut Arena) -> Result<usize, Error> {
         self.validate()?;

@@ -71,6 +71,21 @@ pub trait Futures {
     fn point(&self, id: usize, out: &mut Self::Point) -> bool;
     /// Distance of two points (non-negative).
     fn dist(&self, a: &Self::Point, b: &Self::Point) -> f32;
+    /// `dist` of path `id`'s point and `p` (the same value) when the futures keep that
+    /// point at hand, so that it need not be rebuilt; `None` otherwise. Answers never
+    /// depend on which paths are kept: it is only a cache.
+    fn cached_dist(&self, _id: usize, _p: &Self::Point) -> Option<f32> {
+        None
+    }
+}
+
+/// `f.dist` of path `id`'s point and `p`, from the cache when it can (`x`: scratch); `None`
+/// when the path has no point.
+fn dist_to<F: Futures>(f: &F, id: usize, p: &F::Point, x: &mut F::Point) -> Option<f32> {
+    if let Some(d) = f.cached_dist(id, p) {
+        return Some(d);
+    }
+    f.point(id, x).then(|| f.dist(x, p))
 }
 
 /// Working memory of [`select`], one entry per path id (`levels * cap` each).
@@ -175,14 +190,19 @@ impl<F: Futures> Sel<'_, '_, '_, F> {
     /// Adds `d(x, a) - d(x, b)` to every tracked distance sum (`b` only if `sub`).
     fn update(&mut self, sub: bool) {
         self.for_tracked(|s, id| {
-            if !s.f.point(id, &mut s.x) {
-                return;
-            }
-            let mut d = s.f.dist(&s.x, &s.a);
-            if sub {
-                d -= s.f.dist(&s.x, &s.b);
-            }
-            if let Some(f) = s.s.far.get_mut(id) {
+            let d = match (s.f.cached_dist(id, &s.a), sub) {
+                (Some(da), false) => Some(da),
+                (Some(da), true) => s.f.cached_dist(id, &s.b).map(|db| da - db),
+                (None, _) => s.f.point(id, &mut s.x).then(|| {
+                    let da = s.f.dist(&s.x, &s.a);
+                    if sub {
+                        da - s.f.dist(&s.x, &s.b)
+                    } else {
+                        da
+                    }
+                }),
+            };
+            if let (Some(d), Some(f)) = (d, s.s.far.get_mut(id)) {
                 *f += d;
             }
         });
@@ -192,8 +212,10 @@ impl<F: Futures> Sel<'_, '_, '_, F> {
     fn far_from_picks(&mut self, id: usize) -> f32 {
         let mut sum = 0.0f32;
         self.for_tracked(|s, other| {
-            if other != id && s.picked(other) && s.f.point(other, &mut s.x) {
-                sum += s.f.dist(&s.x, &s.a);
+            if other != id && s.picked(other) {
+                if let Some(d) = dist_to(s.f, other, &s.a, &mut s.x) {
+                    sum += d;
+                }
             }
         });
         sum
