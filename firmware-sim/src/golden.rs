@@ -225,7 +225,10 @@ pub fn run<W: Write, C: Clock>(
                 .map_err(|e| cx.fail("predict", e))?;
                 let t1 = cx.clock.ticks();
                 let used = a.used();
-                cx.job("predict", q, PredictionJob::arena_bytes(&options), used);
+                // The job may also fill spare arena with its optional cache (same answers).
+                let planned = PredictionJob::arena_bytes(&options)
+                    + PredictionJob::cache_bytes(&options, k, j);
+                cx.job("predict", q, planned, used);
                 let _ = writeln!(cx.out, "PREDICT {q} {n} {horizon} {}", t1 - t0);
                 for (k, p) in plans.iter().take(n).enumerate() {
                     print_plan(&mut cx, "predict", q, k, p);

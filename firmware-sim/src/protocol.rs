@@ -16,7 +16,7 @@
 //! FRAMES complete|predict <q> <k> <frames> <fnv1a-32 of every coordinate's bits> <ticks>
 //! POSE complete|predict <q> <k> <frame> <x0> <y0> <z0> <x1> ...   sampled restored frames
 //! PREDICT <q> <found> <horizon> <ticks>
-//! JOB <name> <q> <arena planned> <arena used>     per job: arena_bytes and Arena::used
+//! JOB <name> <q> <arena planned> <arena used>     per job: arena_bytes (+ optional cache) and Arena::used
 //! ARENA peak <bytes> <capacity>
 //! ERROR <code> <job> <message>                    see [`error_code`]; 301-303 firmware's own
 //! STACK <high-water bytes> <stack region bytes>   firmware only, by stack painting

@@ -440,7 +440,10 @@ fn predictions<W: Write, C: Clock>(
         cx.job(
             "predict",
             q,
-            config::history_bytes(blob) + PredictionJob::arena_bytes(&options),
+            // The job may also fill spare arena with its optional cache (same answers).
+            config::history_bytes(blob)
+                + PredictionJob::arena_bytes(&options)
+                + PredictionJob::cache_bytes(&options, PREDICT_K, j),
             used,
         );
         let _ = writeln!(cx.out, "PREDICT {q} {n} {horizon} {}", t1 - t0);

@@ -359,7 +359,9 @@ fn expected_lines(blob: &Blob) -> Vec<String> {
         .unwrap();
         out.push(format!(
             "JOB predict {q} {}",
-            config::history_bytes(blob) + PredictionJob::arena_bytes(&options)
+            config::history_bytes(blob)
+                + PredictionJob::arena_bytes(&options)
+                + PredictionJob::cache_bytes(&options, PREDICT_K, j)
         ));
         out.push(format!("PREDICT {q} {} {}", ms.len(), pq.horizon));
         restored(&mut out, "predict", q, &ms);
@@ -910,10 +912,16 @@ fn golden_queries_on_the_firmware_match_the_golden_file() {
             continue;
         }
         let q: usize = r[2].parse().unwrap();
+        // A prediction may also use its optional cache (same answers, checked below).
         let want = match &g.queries[q] {
             mograph_golden::Query::PoseSearch { arena_bytes, .. }
-            | mograph_golden::Query::Completion { arena_bytes, .. }
-            | mograph_golden::Query::Prediction { arena_bytes, .. } => *arena_bytes,
+            | mograph_golden::Query::Completion { arena_bytes, .. } => *arena_bytes,
+            mograph_golden::Query::Prediction {
+                arena_bytes,
+                options,
+                k,
+                ..
+            } => *arena_bytes + PredictionJob::cache_bytes(&(*options).into(), *k, blob.joints()),
         };
         assert_eq!(r[3].parse::<usize>().unwrap(), want, "{r:?}");
     }

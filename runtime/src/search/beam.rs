@@ -622,20 +622,19 @@ impl spread::Futures for PlanFutures<'_, '_> {
         if let Some(slot) = self.turn.get_mut(id) {
             *slot = t;
         }
-        // Keep the sampled poses when the cache has a slot for this path.
-        if self.slot(id).is_none() {
+        // Keep the sampled poses (what `point` would build) when the cache has a slot for
+        // this path.
+        let Some((flag, poses)) = self.slot_mut(id).and_then(|s| s.split_last_mut()) else {
             return;
-        }
-        let mut point = [[[0.0f32; 3]; MAX_JOINTS]; SAMPLES];
-        let kept = spread::Futures::point(self, id, &mut point);
-        if let Some((flag, poses)) = self.slot_mut(id).and_then(|s| s.split_last_mut()) {
-            for (dst, pose) in poses.chunks_exact_mut(j.max(1)).zip(point.iter()) {
-                for (d, p) in dst.iter_mut().zip(pose.iter()) {
-                    *d = *p;
-                }
+        };
+        let mut kept = !t.iter().any(|y| y[0] == 0.0 && y[1] == 0.0);
+        for (i, (dst, yaw)) in poses.chunks_exact_mut(j.max(1)).zip(t.iter()).enumerate() {
+            kept &= turned_pose(blob, &plan, i, *yaw, &mut a);
+            for (d, p) in dst.iter_mut().zip(a.iter()) {
+                *d = *p;
             }
-            *flag = if kept { [1.0; 3] } else { [0.0; 3] };
         }
+        *flag = if kept { [1.0; 3] } else { [0.0; 3] };
     }
 
     fn point(&self, id: usize, out: &mut Self::Point) -> bool {
