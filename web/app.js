@@ -1,5 +1,6 @@
 // The demo page: pick a start and an end pose among the database frames and a duration,
-// run a completion in the WASM runtime, animate the results as stick figures.
+// run a completion in the WASM runtime, animate the results as stick figures. Or predict:
+// K futures after the ten database frames ending at the start pose.
 import { Mograph } from './mograph.js';
 
 // The golden file's completion options (tests/golden/src/lib.rs, COMPLETION_OPTS), so the
@@ -9,6 +10,13 @@ const OPTIONS = {
   search: { kind: 'hashed', probes: 3, rerank: 256 }, speed_tolerance: 0.2, min_segment: 10,
   max_overlap: 0.5, duration_weight: 1.0, finished: 1024,
 };
+// The golden file's prediction options (PREDICTION_OPTS), likewise.
+const PREDICTION = {
+  max_jumps: 3, beam: 200, start_candidates: 16, start_pool: 128,
+  search: { kind: 'hashed', probes: 4, rerank: 256 }, alpha: 0.7, min_segment: 10,
+  max_overlap: 0.5, finished: 256, spread_pool: 8,
+};
+const OBSERVED = 10;
 const K = 3;
 const $ = (id) => document.getElementById(id);
 const canvas = $('view');
@@ -102,7 +110,8 @@ function draw(now) {
   const f = Math.floor((t / 1000) * mg.fps) % frames;
   figure(all[f], view, '#1f3fbf', 3.5);
   ctx.fillStyle = '#333'; ctx.font = '12px sans-serif';
-  ctx.fillText(`result ${+$('which').value + 1}: frame ${f + 1}/${frames}, cost ${path.cost.toFixed(4)}, ${path.jumps} jump(s)`, 10, 16);
+  const what = result.kind === 'prediction' ? 'future' : 'result';
+  ctx.fillText(`${what} ${+$('which').value + 1}: frame ${f + 1}/${frames}, cost ${path.cost.toFixed(4)}, ${path.jumps} jump(s)`, 10, 16);
 }
 
 function animate(now) { if (result) draw(now); requestAnimationFrame(animate); }
@@ -113,19 +122,20 @@ function sampleFrames(n) {
   return [...new Set([0, Math.floor(last / 4), Math.floor(last / 2), Math.floor((3 * last) / 4), last])];
 }
 
-function runCompletion() {
+// Runs `query` (returning { paths, arenaBytes, ms, ... } and the summary's own fields) and
+// shows its answer; the summary JSON is what the browser test reads.
+function run(kind, frames, query) {
   const out = $('result');
   out.dataset.state = 'running';
   try {
-    const s = +$('start').value, e = +$('end').value;
-    const frames = framesFor(+$('seconds').value);
-    const r = mg.complete(mg.pose(s), mg.pose(e), frames, K, OPTIONS);
-    result = { ...r, frames };
+    const { r, fields } = query();
+    result = { ...r, frames, kind };
     $('which').innerHTML = r.paths.map((p, i) => `<option value="${i}">${i + 1} (cost ${p.cost.toFixed(3)})</option>`).join('');
-    $('timing').textContent = `${r.paths.length} paths in ${r.ms.toFixed(1)} ms, arena ${r.arenaBytes} B`;
+    const cache = r.cacheBytes ? ` + cache ${r.cacheBytes} B` : '';
+    $('timing').textContent = `${r.paths.length} ${kind === 'prediction' ? 'futures' : 'paths'} in ${r.ms.toFixed(1)} ms, arena ${r.arenaBytes} B${cache}`;
     const best = r.paths[0];
     const summary = {
-      start_frame: s, end_frame: e, frames, k: K, arena_bytes: r.arenaBytes,
+      kind, ...fields, frames, k: K, arena_bytes: r.arenaBytes,
       paths: r.paths.map((p) => ({ segments: p.segments, jumps: p.jumps, cost: p.cost })),
       restored: best ? { frames, samples: sampleFrames(frames).map((f) => ({ frame: f, pose: Array.from(frameOf(best.motion, f)) })) } : null,
     };
@@ -136,6 +146,30 @@ function runCompletion() {
     out.textContent = String(err);
     out.dataset.state = 'error';
   }
+}
+
+function runCompletion() {
+  const s = +$('start').value, e = +$('end').value;
+  const frames = framesFor(+$('seconds').value);
+  run('completion', frames, () => ({
+    r: mg.complete(mg.pose(s), mg.pose(e), frames, K, OPTIONS),
+    fields: { start_frame: s, end_frame: e },
+  }));
+}
+
+// The observed frames: up to OBSERVED database frames ending at the start pose, in its take.
+function runPrediction() {
+  const s = +$('start').value;
+  const take = mg.sequences[mg.sequenceOf(s).take];
+  const first = Math.max(take.first, s - OBSERVED + 1);
+  const n = mg.joints * 3;
+  const history = new Float32Array((s - first + 1) * n);
+  for (let f = first; f <= s; f++) history.set(mg.pose(f), (f - first) * n);
+  const frames = framesFor(+$('seconds').value);
+  run('prediction', frames, () => ({
+    r: mg.predict(history, frames - 1, K, PREDICTION),
+    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1 },
+  }));
 }
 
 async function main() {
@@ -152,7 +186,9 @@ async function main() {
   for (const id of ['start', 'end', 'seconds']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
   $('which').addEventListener('change', () => { startedAt = performance.now(); });
   $('complete').addEventListener('click', runCompletion);
+  $('predict').addEventListener('click', runPrediction);
   $('complete').disabled = false;
+  $('predict').disabled = false;
   $('status').textContent = `mograph.wasm ${mg.wasmBytes} bytes; blob ${mg.blobBytes} bytes: ${mg.frames} frames at ${mg.fps} fps, ${mg.joints} joints, ${mg.sequences.length} takes`;
   $('status').dataset.ready = '1';
   updateLabels();

@@ -95,6 +95,67 @@ export class Mograph {
     return { take: i, frame: f - this.sequences[i].first };
   }
 
+  /** Reads `count` MographPath structs at `out` (segments, cost, jumps). */
+  readPaths(out, count) {
+    const paths = [];
+    for (let i = 0; i < count; i++) {
+      const p = out + i * PATH_BYTES;
+      const w = new Uint32Array(this.x.memory.buffer, p, 34);
+      const segments = [];
+      for (let s = 0; s < w[32]; s++) segments.push([w[2 * s], w[2 * s + 1]]);
+      const cost = new Float32Array(this.x.memory.buffer, p + 132, 1)[0];
+      paths.push({ at: p, segments, cost, jumps: segments.length - 1 });
+    }
+    return paths;
+  }
+
+  /** Restores the path at `p` into `frames` frames from pose `sp` (and to `ep`, or 0). */
+  restore(p, sp, ep, frames) {
+    const x = this.x;
+    const n = this.joints * 3;
+    const rb = x.mograph_restore_arena_bytes(this.h, p, frames) >>> 0;
+    const mark = this.next;
+    try {
+      const ra = this.alloc(rb);
+      const pos = this.alloc(frames * n * 4);
+      this.check(x.mograph_restore(this.h, p, sp, ep, n, 0, ra, rb, pos, frames * n), 'mograph_restore');
+      return new Float32Array(x.memory.buffer.slice(pos, pos + frames * n * 4));
+    } finally { this.next = mark; }
+  }
+
+  /**
+   * Prediction: up to k futures of `horizon` frames after the observed poses `history`
+   * (Float32Array of whole poses, oldest first), each restored from the last observed pose
+   * into horizon + 1 frames. Options: the golden file's (tests/golden/src/lib.rs). The
+   * arena gets the optional pose cache too when the scratch has room (same answers, faster).
+   */
+  predict(history, horizon, k, o) {
+    const x = this.x;
+    try {
+      const n = this.joints * 3;
+      const hp = this.putFloats(history);
+      const last = hp + (history.length - n) * 4;
+      const opts = this.putWords([
+        ['u', o.max_jumps], ['u', o.beam], ['u', o.start_candidates], ['u', o.start_pool],
+        ['u', o.search.kind === 'hashed' ? 1 : 0], ['u', o.search.probes || 0], ['u', o.search.rerank || 0],
+        ['f', o.alpha], ['u', o.min_segment], ['f', o.max_overlap], ['u', o.finished], ['u', o.spread_pool],
+      ]);
+      const need = x.mograph_prediction_arena_bytes(opts) >>> 0;
+      const out = this.alloc(k * PATH_BYTES);
+      const found = this.alloc(4);
+      const room = this.end - Math.ceil(this.next / 16) * 16;
+      const cacheBytes = Math.max(0, Math.min(x.mograph_prediction_cache_bytes(this.h, opts, k) >>> 0, room - need));
+      const arenaBytes = need + cacheBytes;
+      const arena = this.alloc(arenaBytes);
+      const t0 = performance.now();
+      this.check(x.mograph_predict(this.h, hp, history.length, horizon, opts, arena, arenaBytes, out, k, found), 'mograph_predict');
+      const ms = performance.now() - t0;
+      const paths = this.readPaths(out, this.dv().getUint32(found, true));
+      for (const p of paths) p.motion = this.restore(p.at, last, 0, horizon + 1);
+      return { paths, arenaBytes: need, cacheBytes, ms };
+    } finally { this.next = this.mark; }
+  }
+
   /**
    * Completion from `start` to `end` (Float32Array poses) in `frames` frames: up to k paths,
    * each restored to frames. Options: the golden file's (tests/golden/src/lib.rs).
@@ -118,23 +179,8 @@ export class Mograph {
       const t0 = performance.now();
       this.check(x.mograph_complete(this.h, sp, ep, n, frames, opts, arena, arenaBytes, out, k, found), 'mograph_complete');
       const ms = performance.now() - t0;
-      const count = this.dv().getUint32(found, true);
-      const paths = [];
-      for (let i = 0; i < count; i++) {
-        const p = out + i * PATH_BYTES;
-        const w = new Uint32Array(x.memory.buffer, p, 34);
-        const segments = [];
-        for (let s = 0; s < w[32]; s++) segments.push([w[2 * s], w[2 * s + 1]]);
-        const cost = new Float32Array(x.memory.buffer, p + 132, 1)[0];
-        const rb = x.mograph_restore_arena_bytes(this.h, p, frames) >>> 0;
-        const mark = this.next;
-        const ra = this.alloc(rb);
-        const pos = this.alloc(frames * n * 4);
-        this.check(x.mograph_restore(this.h, p, sp, ep, n, 0, ra, rb, pos, frames * n), 'mograph_restore');
-        const motion = new Float32Array(x.memory.buffer.slice(pos, pos + frames * n * 4));
-        this.next = mark;
-        paths.push({ segments, cost, jumps: segments.length - 1, motion });
-      }
+      const paths = this.readPaths(out, this.dv().getUint32(found, true));
+      for (const p of paths) p.motion = this.restore(p.at, sp, ep, frames);
       return { paths, arenaBytes, ms };
     } finally { this.next = this.mark; }
   }

@@ -1,8 +1,9 @@
 // Headless-Chromium test of the demo page: serves web/ on loopback, opens it, sets the
 // golden completion's start/end frames and duration, clicks Complete, then checks that
 // the page's answer equals the golden (native) one — segments exact, costs and restored
-// positions bit for bit (and so within the golden tolerance) — that the canvas shows
-// drawn frames, and saves web/screenshot.png.
+// positions bit for bit (and so within the golden tolerance); then the same for Predict
+// against the golden `predict_frames` query (ten database frames ending at the start
+// pose); that the canvas shows drawn frames, and saves web/screenshot.png.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -12,6 +13,7 @@ import { serve } from '../serve.mjs';
 const web = path.join(path.dirname(fileURLToPath(import.meta.url)), '..');
 const golden = JSON.parse(fs.readFileSync(path.join(web, '../tests/golden/golden.json'), 'utf8'));
 const q = golden.queries.find((x) => x.kind === 'completion' && x.start_frame !== null);
+const qp = golden.queries.find((x) => x.name === 'predict_frames');
 const tol = golden.tolerance;
 const fail = (msg) => { console.error(`browser-test: FAIL: ${msg}`); process.exitCode = 1; };
 
@@ -37,40 +39,57 @@ try {
   console.log(`browser-test: ${await page.textContent('#status')}`);
 
   const fps = 30;
-  const seconds = ((q.frames - 1) / fps).toFixed(1);
-  await page.evaluate(({ s, e, sec }) => {
-    const set = (id, v) => { const el = document.getElementById(id); el.value = v; el.dispatchEvent(new Event('input')); };
-    set('start', s); set('end', e); set('seconds', sec);
-  }, { s: q.start_frame, e: q.end_frame, sec: seconds });
-  await page.click('#complete');
-  await page.waitForSelector('#result[data-state="done"], #result[data-state="error"]', { state: 'attached', timeout: 30000 });
-  const text = await page.textContent('#result');
-  const got = JSON.parse(text);
-  if (got.frames !== q.frames) fail(`frames ${got.frames}, expected ${q.frames}`);
-  const want = q.answer;
-  if (got.paths.length !== want.paths.length) fail(`${got.paths.length} paths, expected ${want.paths.length}`);
-  let worstCost = 0, worstPos = 0, bitExact = true;
-  want.paths.forEach((w, i) => {
-    const g = got.paths[i];
-    if (!g) return;
-    if (JSON.stringify(g.segments) !== JSON.stringify(w.segments)) fail(`path ${i}: segments ${JSON.stringify(g.segments)}, expected ${JSON.stringify(w.segments)}`);
-    const d = Math.abs(g.cost - Math.fround(w.cost)) / Math.max(1, Math.abs(w.cost));
-    worstCost = Math.max(worstCost, d);
-    if (Math.fround(w.cost) !== g.cost) bitExact = false;
-    if (d > tol.cost) fail(`path ${i}: cost ${g.cost}, expected ${w.cost}`);
-  });
-  if (want.restored) {
-    want.restored.samples.forEach((s, i) => {
-      const g = got.restored.samples[i];
-      if (!g || g.frame !== s.frame) { fail(`restored sample ${i} missing`); return; }
-      s.pose.flat().forEach((v, c) => {
-        worstPos = Math.max(worstPos, Math.abs(g.pose[c] - Math.fround(v)));
-        if (Math.fround(v) !== g.pose[c]) bitExact = false;
-      });
+  const set = (values) => page.evaluate((v) => {
+    for (const [id, x] of Object.entries(v)) {
+      const el = document.getElementById(id); el.value = x; el.dispatchEvent(new Event('input'));
+    }
+  }, values);
+  const click = async (button) => {
+    await page.click(button);
+    await page.waitForSelector('#result[data-state="done"], #result[data-state="error"]', { state: 'attached', timeout: 30000 });
+    const text = await page.textContent('#result');
+    if ((await page.getAttribute('#result', 'data-state')) === 'error') { fail(`${button}: ${text}`); return null; }
+    return JSON.parse(text);
+  };
+  // The page's answer against golden query `want` (its frames: `frames`).
+  const check = (label, got, want, frames) => {
+    if (!got) return;
+    if (got.frames !== frames) fail(`${label}: frames ${got.frames}, expected ${frames}`);
+    if (got.paths.length !== want.paths.length) fail(`${label}: ${got.paths.length} paths, expected ${want.paths.length}`);
+    let worstCost = 0, worstPos = 0, bitExact = true;
+    want.paths.forEach((w, i) => {
+      const g = got.paths[i];
+      if (!g) return;
+      if (JSON.stringify(g.segments) !== JSON.stringify(w.segments)) fail(`${label} path ${i}: segments ${JSON.stringify(g.segments)}, expected ${JSON.stringify(w.segments)}`);
+      const d = Math.abs(g.cost - Math.fround(w.cost)) / Math.max(1, Math.abs(w.cost));
+      worstCost = Math.max(worstCost, d);
+      if (Math.fround(w.cost) !== g.cost) bitExact = false;
+      if (d > tol.cost) fail(`${label} path ${i}: cost ${g.cost}, expected ${w.cost}`);
     });
-    if (worstPos > tol.position) fail(`restored positions off by ${worstPos} m`);
+    if (want.restored) {
+      want.restored.samples.forEach((s, i) => {
+        const g = got.restored?.samples[i];
+        if (!g || g.frame !== s.frame) { fail(`${label}: restored sample ${i} missing`); return; }
+        s.pose.flat().forEach((v, c) => {
+          worstPos = Math.max(worstPos, Math.abs(g.pose[c] - Math.fround(v)));
+          if (Math.fround(v) !== g.pose[c]) bitExact = false;
+        });
+      });
+      if (worstPos > tol.position) fail(`${label}: restored positions off by ${worstPos} m`);
+    }
+    console.log(`browser-test: ${label}: ${got.paths.length} paths, best cost ${got.paths[0]?.cost}; worst cost diff ${worstCost}, position diff ${worstPos} m; bit-exact: ${bitExact}`);
+  };
+
+  // Prediction first (the completion's drawing is the one left on the screenshot).
+  await set({ start: qp.source_frame, seconds: (qp.horizon / fps).toFixed(1) });
+  const gotP = await click('#predict');
+  if (gotP && (gotP.kind !== 'prediction' || gotP.observed !== qp.observed || gotP.horizon !== qp.horizon)) {
+    fail(`prediction ran as ${JSON.stringify({ kind: gotP.kind, observed: gotP.observed, horizon: gotP.horizon })}`);
   }
-  console.log(`browser-test: ${got.paths.length} paths, best cost ${got.paths[0]?.cost}; worst cost diff ${worstCost}, position diff ${worstPos} m; bit-exact: ${bitExact}`);
+  check('predict', gotP, qp.answer, qp.horizon + 1);
+
+  await set({ start: q.start_frame, end: q.end_frame, seconds: ((q.frames - 1) / fps).toFixed(1) });
+  check('complete', await click('#complete'), q.answer, q.frames);
 
   // Let the animation run, then count drawn (non-white) pixels on the canvas.
   await page.waitForTimeout(1200);

@@ -579,6 +579,29 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
         },
     });
 
+    // Prediction from ten database frames as they are: what the demo page runs (its start
+    // slider on `source_frame`, 2 s; web/test/browser-test.mjs compares its answer).
+    let last = frame_in(&blob, 1, 60);
+    let mut history = Vec::with_capacity(observed * j);
+    for f in last + 1 - observed as u32..=last {
+        history.extend(pose_of(&blob, f));
+    }
+    queries.push(Query::Prediction {
+        name: "predict_frames".into(),
+        source_frame: last,
+        history,
+        observed,
+        horizon: 60,
+        k: 3,
+        options: PREDICTION_OPTS,
+        restore: RESTORE_OPTS,
+        arena_bytes: PredictionJob::arena_bytes(&PREDICTION_OPTS.into()),
+        answer: PlansAnswer {
+            paths: vec![],
+            restored: None,
+        },
+    });
+
     for q in &mut queries {
         answer(&blob, q);
     }
