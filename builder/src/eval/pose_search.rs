@@ -119,17 +119,19 @@ pub fn hashed_feature_dims(positions: &[[f32; 3]], joints: usize, sample: usize)
 }
 
 /// Timed passes over the queries: at least this many, and more until this much time.
-const MIN_TIMED_PASSES: usize = 3;
+const MIN_TIMED_PASSES: usize = 4;
 const MIN_TIMED_SECONDS: f64 = 2.0;
 
-/// Runs `queries` through `mode`: (QPS of the fastest timed pass, QPS of the median one,
-/// ranked frames per query). The first pass gives the ranking and warms the caches (a
-/// freshly encoded blob's pages are touched then). On this project's shared 2-core VM the
-/// same blob's hashed QPS moves between about 4,600 and 9,700 from one 0.1 s pass to the
-/// next, in phases lasting seconds, so the fastest pass (as `timeit` advises: the others
-/// measure the machine's other load) is what the table reports, for brute force alike.
+/// Runs `queries` through `mode` on the blob `bytes`: (QPS of the fastest timed pass, QPS
+/// of the median one, ranked frames per query). The first pass gives the ranking and warms
+/// the caches. On this project's shared 2-core VM the same blob's hashed QPS moves between
+/// about 4,600 and 9,700, in phases lasting seconds and also with where the blob lies in
+/// memory: eight copies of one blob timed six passes each had some copies slow for all six
+/// (session 7). So every timed pass runs on a fresh copy of the blob, and the fastest pass
+/// is what the table reports (as `timeit` advises: the others measure the machine's other
+/// load and unlucky placements), for brute force alike.
 fn run_queries(
-    blob: &Blob,
+    bytes: &[u8],
     queries: &[&[[f32; 3]]],
     mode: SearchMode,
     list: usize,
@@ -138,11 +140,13 @@ fn run_queries(
     let mut out = vec![PoseMatch::default(); list];
     let mut ranked = Vec::with_capacity(queries.len());
     let mut pass = |ranked: Option<&mut Vec<Vec<u32>>>| -> anyhow::Result<f64> {
+        let copy = bytes.to_vec();
+        let blob = Blob::open(&copy).map_err(|e| anyhow!("{e}"))?;
         let t = Instant::now();
         let mut ranked = ranked;
         for q in queries {
             let n = PoseSearchJob {
-                blob,
+                blob: &blob,
                 pose: q,
                 mode,
                 out: &mut out,
@@ -240,9 +244,8 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     let mut report = Report::default();
     // Brute force (exact search; the index is not used).
     let plain = encode(&built, None)?;
-    let blob = Blob::open(&plain).map_err(|e| anyhow!("{e}"))?;
     let sp = crate::progress::status("timing brute force");
-    let (bf_qps, bf_median, bf_ranked) = run_queries(&blob, &queries, SearchMode::Exact, p.list)?;
+    let (bf_qps, bf_median, bf_ranked) = run_queries(&plain, &queries, SearchMode::Exact, p.list)?;
     sp.finish_and_clear();
     let (bf_map, bf_p5, bf_p10) = score(&bf_ranked, &dist, p.threshold);
     for (k, v) in [
@@ -259,7 +262,7 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
         SearchMode::Exact => (0, 0),
     };
     let mut md = format!(
-        "{} held-out query poses against {frames} database frames; positives: database poses within {} m aligned RMS joint distance (median {median_pos} per query; {with_pos} queries have at least one and are scored); mAP = AP over the top {} results; hashed search: {probes} probes, {rerank} re-ranked; one thread; QPS = the fastest of at least {MIN_TIMED_PASSES} timed passes (and {MIN_TIMED_SECONDS} s) after an untimed warm-up pass (the median pass is in the JSON as `QPS_median`).\n\n",
+        "{} held-out query poses against {frames} database frames; positives: database poses within {} m aligned RMS joint distance (median {median_pos} per query; {with_pos} queries have at least one and are scored); mAP = AP over the top {} results; hashed search: {probes} probes, {rerank} re-ranked; one thread; QPS = the fastest of at least {MIN_TIMED_PASSES} timed passes (and {MIN_TIMED_SECONDS} s), each on a fresh copy of the blob, after an untimed warm-up pass (the median pass is in the JSON as `QPS_median`).\n\n",
         queries.len(),
         p.threshold,
         p.list
@@ -303,9 +306,8 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     // One hashed row: run and score the queries, record the numbers under `graph.<at>`,
     // and return the table cells after the label.
     let row = |report: &mut Report, bytes: &[u8], mode: SearchMode, at: &[&str]| {
-        let blob = Blob::open(bytes).map_err(|e| anyhow!("{e}"))?;
         let sp = crate::progress::status(&format!("timing {}", at.join(" ")));
-        let (qps, median_qps, ranked) = run_queries(&blob, &queries, mode, p.list)?;
+        let (qps, median_qps, ranked) = run_queries(bytes, &queries, mode, p.list)?;
         sp.finish_and_clear();
         let (map, p5, p10) = score(&ranked, &dist, p.threshold);
         for (k, v) in [
