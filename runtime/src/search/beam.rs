@@ -528,8 +528,8 @@ struct PlanFutures<'a, 'b> {
 }
 
 impl PlanFutures<'_, '_> {
-    /// The cache slot of path `id`, if it has one.
-    fn slot(&self, id: usize) -> Option<&[[f32; 3]]> {
+    /// Where in `cache` the slot of path `id` lies, if it has one.
+    fn slot_range(&self, id: usize) -> Option<core::ops::Range<usize>> {
         let (level, i) = (id.checked_div(self.cap)?, id.checked_rem(self.cap)?);
         if i >= self.quota {
             return None;
@@ -538,19 +538,17 @@ impl PlanFutures<'_, '_> {
             .checked_mul(self.quota)?
             .checked_add(i)?
             .checked_mul(self.stride)?;
-        self.cache.get(at..at.checked_add(self.stride)?)
+        let end = at.checked_add(self.stride)?;
+        (end <= self.cache.len()).then_some(at..end)
+    }
+
+    fn slot(&self, id: usize) -> Option<&[[f32; 3]]> {
+        self.cache.get(self.slot_range(id)?)
     }
 
     fn slot_mut(&mut self, id: usize) -> Option<&mut [[f32; 3]]> {
-        let (level, i) = (id.checked_div(self.cap)?, id.checked_rem(self.cap)?);
-        if i >= self.quota {
-            return None;
-        }
-        let at = level
-            .checked_mul(self.quota)?
-            .checked_add(i)?
-            .checked_mul(self.stride)?;
-        self.cache.get_mut(at..at.checked_add(self.stride)?)
+        let r = self.slot_range(id)?;
+        self.cache.get_mut(r)
     }
 }
 

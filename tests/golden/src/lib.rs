@@ -556,15 +556,10 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
         },
     });
 
-    // Prediction from ten observed frames of a take, turned and shifted as a whole.
-    let last = frame_in(&blob, 2, 90);
+    // A prediction of 2 s (K = 3) after the observed frames `history` ending at `last`.
     let observed = 10usize;
-    let mut history = Vec::with_capacity(observed * j);
-    for f in last + 1 - observed as u32..=last {
-        history.extend(perturb(&pose_of(&blob, f), 1.3, [2.0, 1.0], 0.0, 0));
-    }
-    queries.push(Query::Prediction {
-        name: "predict".into(),
+    let prediction = |name: &str, last: u32, history: Pose| Query::Prediction {
+        name: name.into(),
         source_frame: last,
         history,
         observed,
@@ -577,30 +572,20 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
             paths: vec![],
             restored: None,
         },
-    });
-
-    // Prediction from ten database frames as they are: what the demo page runs (its start
-    // slider on `source_frame`, 2 s; web/test/browser-test.mjs compares its answer).
+    };
+    // Ten observed frames of a take, turned and shifted as a whole.
+    let last = frame_in(&blob, 2, 90);
+    let history = (last + 1 - observed as u32..=last)
+        .flat_map(|f| perturb(&pose_of(&blob, f), 1.3, [2.0, 1.0], 0.0, 0))
+        .collect();
+    queries.push(prediction("predict", last, history));
+    // Ten database frames as they are: what the demo page runs (its start slider on
+    // `source_frame`, 2 s; web/test/browser-test.mjs compares its answer).
     let last = frame_in(&blob, 1, 60);
-    let mut history = Vec::with_capacity(observed * j);
-    for f in last + 1 - observed as u32..=last {
-        history.extend(pose_of(&blob, f));
-    }
-    queries.push(Query::Prediction {
-        name: "predict_frames".into(),
-        source_frame: last,
-        history,
-        observed,
-        horizon: 60,
-        k: 3,
-        options: PREDICTION_OPTS,
-        restore: RESTORE_OPTS,
-        arena_bytes: PredictionJob::arena_bytes(&PREDICTION_OPTS.into()),
-        answer: PlansAnswer {
-            paths: vec![],
-            restored: None,
-        },
-    });
+    let history = (last + 1 - observed as u32..=last)
+        .flat_map(|f| pose_of(&blob, f))
+        .collect();
+    queries.push(prediction("predict_frames", last, history));
 
     for q in &mut queries {
         answer(&blob, q);
