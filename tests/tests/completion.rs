@@ -196,16 +196,18 @@ fn prediction_answers_do_not_depend_on_the_cache() {
     let blob = Blob::open(&bytes).unwrap();
     let (take, j) = held_out_take();
     let frames = take.len() / j;
-    let options = PredictionOptions {
-        max_jumps: 3,
-        search: SearchMode::Exact,
-        ..Default::default()
-    };
-    let base = PredictionJob::arena_bytes(&options);
-    let cache = PredictionJob::cache_bytes(&options, K, j);
-    assert!(cache > 0);
     let mut compared = 0;
-    for i in 1..=3 {
+    // The defaults, and a pool (K * spread_pool = 160) larger than a level holds (64).
+    for (i, finished) in [(1, 1024), (2, 1024), (3, 1024), (2, 64)] {
+        let options = PredictionOptions {
+            max_jumps: 3,
+            search: SearchMode::Exact,
+            finished,
+            ..Default::default()
+        };
+        let base = PredictionJob::arena_bytes(&options);
+        let cache = PredictionJob::cache_bytes(&options, K, j);
+        assert!(cache > 0);
         let end = 10 + i * (frames - 10) / 4;
         let history = &take[(end - 10) * j..end * j];
         let run = |bytes: usize| {
@@ -225,19 +227,12 @@ fn prediction_answers_do_not_depend_on_the_cache() {
         };
         let none = run(base);
         assert!(!none.is_empty());
-        assert_eq!(
-            run(base + cache / 3),
-            none,
-            "window ending at {end}, a third cached"
-        );
-        assert_eq!(
-            run(base + cache),
-            none,
-            "window ending at {end}, all cached"
-        );
+        let at = format!("window ending at {end}, finished {finished}");
+        assert_eq!(run(base + cache / 3), none, "{at}, a third cached");
+        assert_eq!(run(base + cache), none, "{at}, all cached");
         compared += none.len();
     }
-    assert!(compared >= 3 * K / 2, "{compared} futures compared");
+    assert!(compared >= 4 * K / 2, "{compared} futures compared");
 }
 
 /// Futures of 2 s from several windows of the held-out take, for J = 0, 2, 4.

@@ -394,7 +394,8 @@ pub fn search(
             have_reference: false,
             cache,
             stride,
-            quota,
+            // Pool paths of a level are its first min(quota, cap).
+            quota: quota.min(cap),
         };
         return Ok(spread::select(
             &mut futures,
