@@ -150,9 +150,11 @@ impl Legs {
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
     use super::*;
-    use std::vec::Vec;
+    use heapless::Vec;
+
+    /// Room for five records: the "more than 4 legs" case below.
+    type Bytes = Vec<u8, { (MAX_LEGS + 1) * LEG_RECORD }>;
 
     // Canonical-like: 0 root, 1 hip, 2 knee, 3 ankle, 4 hip, 5 knee, 6 ankle.
     const PARENTS: [u16; 7] = [NO_PARENT, 0, 1, 2, 0, 4, 5];
@@ -170,9 +172,9 @@ mod tests {
 
     #[test]
     fn round_trip_and_rejects() {
-        let mut b = Vec::new();
-        b.extend_from_slice(&leg(1, 2, 3, 0.1).to_bytes());
-        b.extend_from_slice(&leg(4, 5, 6, 0.09).to_bytes());
+        let mut b = Bytes::new();
+        b.extend_from_slice(&leg(1, 2, 3, 0.1).to_bytes()).unwrap();
+        b.extend_from_slice(&leg(4, 5, 6, 0.09).to_bytes()).unwrap();
         let legs = Legs::parse(&b, 7, parent).unwrap();
         assert_eq!(legs.len(), 2);
         assert_eq!(legs.get(1), Some(leg(4, 5, 6, 0.09)));
@@ -187,13 +189,12 @@ mod tests {
         ] {
             assert!(Legs::parse(&bad.to_bytes(), 7, parent).is_err(), "{bad:?}");
         }
-        let mut dup = leg(1, 2, 3, 0.1).to_bytes().to_vec();
-        dup.extend_from_slice(&leg(1, 2, 3, 0.1).to_bytes());
+        let dup: Bytes = (0..2).flat_map(|_| leg(1, 2, 3, 0.1).to_bytes()).collect();
         assert!(Legs::parse(&dup, 7, parent).is_err());
         let mut r = leg(1, 2, 3, 0.1).to_bytes();
         r[6] = 1;
         assert!(Legs::parse(&r, 7, parent).is_err());
-        let five: Vec<u8> = (0..5).flat_map(|_| leg(1, 2, 3, 0.1).to_bytes()).collect();
+        let five: Bytes = (0..5).flat_map(|_| leg(1, 2, 3, 0.1).to_bytes()).collect();
         assert!(Legs::parse(&five, 7, parent).is_err());
     }
 }

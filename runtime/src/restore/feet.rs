@@ -473,9 +473,20 @@ pub(crate) fn lock_leg(
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
     use super::*;
-    use std::{vec, vec::Vec};
+    use heapless::Vec;
+
+    /// Longest test clip, in frames.
+    const MAX_FRAMES: usize = 41;
+    /// The positions of a test clip: 4 joints (hip, knee, ankle, toe) a frame.
+    type Clip = Vec<[f32; 3], { MAX_FRAMES * 4 }>;
+
+    /// `frames` zeroed positions: the scratch `lock_leg` needs.
+    fn zeroed(frames: usize) -> Vec<[f32; 3], MAX_FRAMES> {
+        let mut scratch = Vec::new();
+        scratch.resize(frames, [0.0; 3]).unwrap();
+        scratch
+    }
 
     fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
         norm(sub(a, b))
@@ -530,16 +541,19 @@ mod tests {
 
     /// Three joints (hip, knee, ankle) and a toe under the ankle; the ankle slides
     /// slowly (0.09 m/s) on the floor from frame 10 to 30 and is lifted elsewhere.
-    fn sliding(frames: usize) -> Vec<[f32; 3]> {
-        let mut out = Vec::new();
+    fn sliding(frames: usize) -> Clip {
+        let mut out = Clip::new();
         for t in 0..frames {
             let x = 0.003 * (t.clamp(10, 30) - 10) as f32;
             let y = if (10..=30).contains(&t) { 0.1 } else { 0.3 };
             let ankle = [x, y, 0.0];
-            out.push([0.0, 1.0, 0.0]);
-            out.push([0.0, 0.55, 0.12]);
-            out.push(ankle);
-            out.push([ankle[0], y - 0.08, 0.15]);
+            let frame = [
+                [0.0, 1.0, 0.0],
+                [0.0, 0.55, 0.12],
+                ankle,
+                [ankle[0], y - 0.08, 0.15],
+            ];
+            out.extend_from_slice(&frame).unwrap();
         }
         out
     }
@@ -560,7 +574,7 @@ mod tests {
         let leg = leg_of_four();
         let mut out = sliding(frames);
         let orig = out.clone();
-        let mut scratch = vec![[0.0f32; 3]; frames];
+        let mut scratch = zeroed(frames);
         let below = [false, false, false, true];
         lock_leg(&mut out, 4, frames, &leg, &below, &params(), &mut scratch);
         let ankle = |o: &[[f32; 3]], t: usize| o[t * 4 + 2];
@@ -601,7 +615,7 @@ mod tests {
         let frames = 41;
         let leg = leg_of_four();
         let below = [false, false, false, true];
-        let mut scratch = vec![[0.0f32; 3]; frames];
+        let mut scratch = zeroed(frames);
         // A contact that would need more than the radius.
         let mut out = sliding(frames);
         let orig = out.clone();
@@ -645,16 +659,19 @@ mod tests {
         let frames = 20;
         let leg = leg_of_four();
         // Planted from frame 0 to 12, sliding slowly.
-        let mut out = Vec::new();
+        let mut out = Clip::new();
         for t in 0..frames {
             let y = if t <= 12 { 0.1 } else { 0.3 };
-            out.push([0.0, 1.0, 0.0]);
-            out.push([0.0, 0.55, 0.12]);
-            out.push([0.004 * t as f32, y, 0.0]);
-            out.push([0.004 * t as f32, 0.02, 0.15]);
+            let frame = [
+                [0.0, 1.0, 0.0],
+                [0.0, 0.55, 0.12],
+                [0.004 * t as f32, y, 0.0],
+                [0.004 * t as f32, 0.02, 0.15],
+            ];
+            out.extend_from_slice(&frame).unwrap();
         }
         let orig = out.clone();
-        let mut scratch = vec![[0.0f32; 3]; frames];
+        let mut scratch = zeroed(frames);
         lock_leg(
             &mut out,
             4,
@@ -676,17 +693,20 @@ mod tests {
         // exact end pose puts the foot (an end fade), farther than the radius.
         let frames = 30;
         let fade = [0.03, 0.07, 0.11, 0.15, 0.17];
-        let mut out = Vec::new();
+        let mut out = Clip::new();
         for t in 0..frames {
             let x = if t >= 25 { fade[t - 25] } else { 0.0 };
             let y = if t < 5 { 0.3 } else { 0.1 };
-            out.push([0.0, 1.0, 0.0]);
-            out.push([0.0, 0.55, 0.2]);
-            out.push([x, y, 0.0]);
-            out.push([x, 0.02, 0.15]);
+            let frame = [
+                [0.0, 1.0, 0.0],
+                [0.0, 0.55, 0.2],
+                [x, y, 0.0],
+                [x, 0.02, 0.15],
+            ];
+            out.extend_from_slice(&frame).unwrap();
         }
         let orig = out.clone();
-        let mut scratch = vec![[0.0f32; 3]; frames];
+        let mut scratch = zeroed(frames);
         lock_leg(
             &mut out,
             4,

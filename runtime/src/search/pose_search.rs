@@ -471,7 +471,12 @@ fn hashed(
 #[cfg(test)]
 mod tests {
     use super::*;
-    extern crate std;
+    use heapless::Vec;
+
+    /// Largest cluster the scan test below uses.
+    const MAX_MEMBERS: usize = 200;
+    /// Largest shortlist (`keep`) the scan test below uses; its buffer holds twice that.
+    const MAX_KEEP: usize = 64;
 
     fn cands(h: &[u32]) -> [Candidate; 8] {
         let mut c = [Candidate::default(); 8];
@@ -499,7 +504,7 @@ mod tests {
             (2, 64, 64),
         ] {
             // Codes with few set bits, so distances repeat and ties are exercised.
-            let codes: std::vec::Vec<Code> = (0..members)
+            let codes: Vec<Code, MAX_MEMBERS> = (0..members)
                 .map(|_| {
                     let mut c = [0u64; MAX_CODE_WORDS];
                     for w in c.iter_mut().take(words) {
@@ -512,14 +517,15 @@ mod tests {
                 next() & next(),
                 if words == 2 { next() & next() } else { 0 },
             ];
-            let code_bytes: std::vec::Vec<u8> = codes
+            let code_bytes: Vec<u8, { MAX_MEMBERS * MAX_CODE_WORDS * 8 }> = codes
                 .iter()
                 .flat_map(|c| c.iter().take(words).flat_map(|w| w.to_le_bytes()))
                 .collect();
-            let frames: std::vec::Vec<u8> = (0..members as u32)
+            let frames: Vec<u8, { MAX_MEMBERS * 4 }> = (0..members as u32)
                 .flat_map(|f| (f * 3 + 1).to_le_bytes())
                 .collect();
-            let mut buf = std::vec![Candidate::default(); keep * 2];
+            let mut buf: Vec<Candidate, { MAX_KEEP * 2 }> = Vec::new();
+            buf.resize(keep * 2, Candidate::default()).unwrap();
             let mut list = Shortlist {
                 buf: &mut buf,
                 len: 0,
@@ -533,15 +539,16 @@ mod tests {
             }
             let len = list.len;
             let (n, _) = keep_best(&mut buf, len, keep);
-            let mut got: std::vec::Vec<(u32, u32)> =
+            // `sort` needs alloc; on whole tuples `sort_unstable` gives the same order.
+            let mut got: Vec<(u32, u32), { MAX_KEEP * 2 }> =
                 buf[..n].iter().map(|c| (c.hamming, c.frame)).collect();
-            got.sort();
-            let mut want: std::vec::Vec<(u32, u32)> = codes
+            got.sort_unstable();
+            let mut want: Vec<(u32, u32), MAX_MEMBERS> = codes
                 .iter()
                 .enumerate()
                 .map(|(i, c)| (hamming_words(c, &q, words), i as u32 * 3 + 1))
                 .collect();
-            want.sort();
+            want.sort_unstable();
             want.truncate(keep);
             assert_eq!(got, want, "words {words}, members {members}, keep {keep}");
         }

@@ -431,10 +431,14 @@ impl<F: Futures> Sel<'_, '_, '_, F> {
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
     use super::*;
     use crate::search::plan::Segment;
-    use std::{vec, vec::Vec};
+    use heapless::Vec;
+
+    /// Most paths a test line offers: `levels * cap` = 3 levels of 8.
+    const MAX_PATHS: usize = 3 * 8;
+    /// Most plans a test asks `select` for.
+    const MAX_K: usize = 5;
 
     /// Paths on a line: path `id` plays its own frames (or a given plan), and its point
     /// is a number.
@@ -484,26 +488,30 @@ mod tests {
         }
     }
 
-    fn run(line: &mut Line, quota: usize, k: usize) -> Vec<PathPlan> {
+    fn run(line: &mut Line, quota: usize, k: usize) -> Vec<PathPlan, MAX_K> {
         let n = line.levels * line.cap;
-        let (mut far, mut slot, mut step, mut seen) =
-            (vec![0.0; n], vec![0u32; n], vec![0u8; n], vec![0u32; n]);
-        let mut out = vec![PathPlan::default(); k];
+        // Fixed-size buffers, of which `select` is given exactly `n` (scratch) and `k` (out).
+        let (mut far, mut slot, mut step, mut seen) = (
+            [0.0; MAX_PATHS],
+            [0u32; MAX_PATHS],
+            [0u8; MAX_PATHS],
+            [0u32; MAX_PATHS],
+        );
+        let mut out = [PathPlan::default(); MAX_K];
         let got = select(
             line,
             quota,
             0.5,
-            &mut out,
+            &mut out[..k],
             Scratch {
-                far: &mut far,
-                slot: &mut slot,
-                step: &mut step,
-                seen: &mut seen,
+                far: &mut far[..n],
+                slot: &mut slot[..n],
+                step: &mut step[..n],
+                seen: &mut seen[..n],
             },
             || 0.0,
         );
-        out.truncate(got);
-        out
+        Vec::from_slice(&out[..got]).unwrap()
     }
 
     fn sum_of_distances(out: &[PathPlan], line: &Line) -> f32 {
@@ -533,7 +541,7 @@ mod tests {
 
     #[test]
     fn the_sum_never_falls_as_levels_open() {
-        let mut sums = Vec::new();
+        let mut sums: Vec<f32, 3> = Vec::new();
         for levels in 1..=3 {
             let mut line = Line {
                 levels,
@@ -543,10 +551,10 @@ mod tests {
             };
             let out = run(&mut line, 8, 3);
             assert_eq!(out.len(), 3);
-            sums.push(sum_of_distances(&out, &line));
+            sums.push(sum_of_distances(&out, &line)).unwrap();
         }
         // 0, 1.., 3 -> {0, 3, ...}: 2 * 3 = 6; then -10, 10 plus one: 40; then +-20: 80.
-        assert_eq!(sums, vec![6.0, 40.0, 80.0], "{sums:?}");
+        assert_eq!(sums, [6.0, 40.0, 80.0], "{sums:?}");
     }
 
     #[test]
@@ -562,7 +570,7 @@ mod tests {
             prepared: 0,
         };
         let out = run(&mut line, 8, 3);
-        let starts: Vec<u32> = out.iter().map(|p| p.segments[0].first).collect();
+        let starts: Vec<u32, MAX_K> = out.iter().map(|p| p.segments[0].first).collect();
         assert_eq!(starts[0], 0, "{starts:?}");
         assert!(
             starts.contains(&10_000) && starts.contains(&11_000),
