@@ -204,6 +204,40 @@ fn render_bad_inputs() {
     assert!(!Path::new(&png).exists());
 }
 
+/// A result file of one 3-frame result on a two-joint skeleton, with or without `fps`.
+fn small_result(fps: bool) -> String {
+    let frame = "[[0, 1, 0], [0, 0.1, 0.2]]";
+    let fps = if fps { "\"fps\": 30.0, " } else { "" };
+    format!(
+        "{{{fps}\"parents\": [-1, 0], \"results\": [{{\"cost\": 0.5, \"jumps\": 1, \
+         \"frames\": [{frame}, {frame}, {frame}]}}]}}"
+    )
+}
+
+#[test]
+fn render_writes_a_filmstrip_or_an_animation_and_nothing_else() {
+    let f = Files::new();
+    let with = f.p("with_fps.json");
+    let without = f.p("without_fps.json");
+    std::fs::write(&with, small_result(true)).unwrap();
+    std::fs::write(&without, small_result(false)).unwrap();
+    for ext in ["png", "gif"] {
+        let out = f.p(&format!("preview.{ext}"));
+        let run = mograph(&["render", &with, "--out", &out]);
+        assert!(run.status.success(), "{ext}: {run:?}");
+        assert!(std::fs::metadata(&out).unwrap().len() > 0);
+    }
+    let gif = std::fs::read(f.p("preview.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF89a"), "not a GIF");
+    // Other picture types, and an animation with no frame rate to play at.
+    let err = fails_cleanly(&["render", &with, "--out", &f.p("preview.jpg")]);
+    assert!(err.contains(".png") && err.contains(".gif"), "{err}");
+    let err = fails_cleanly(&["render", &without, "--out", &f.p("still.gif")]);
+    assert!(err.contains("fps"), "{err}");
+    assert!(!Path::new(&f.p("preview.jpg")).exists());
+    assert!(!Path::new(&f.p("still.gif")).exists());
+}
+
 #[test]
 fn demo_bad_data_folders() {
     let f = Files::new();

@@ -2,11 +2,12 @@
 //!
 //! Builds a graph from four of the five bundled CMU takes, then asks it for a completion
 //! and a prediction with poses from the fifth (a take the graph has never seen), writes
-//! both as JSON and draws them as filmstrips.
+//! both as JSON and draws them (filmstrips, and an animation of the completion).
 
 use crate::output::{self, QueryJson};
 use crate::pipeline::{self, BuildOptions};
 use crate::query;
+use crate::render::Clip;
 use anyhow::Context;
 use clap::Args;
 use mograph_runtime::restore::RestoreOptions;
@@ -120,9 +121,11 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     output::write(&path, &doc)?;
     let mut wrote = vec!["completion.json"];
     if !doc.results.is_empty() {
-        let rows: Vec<_> = doc.results.iter().map(|r| r.frames.clone()).collect();
-        crate::render::filmstrip(&args.out.join("completion.png"), &rows, &doc.parents, 8)?;
-        wrote.push("completion.png");
+        let clips = clips(&doc, 5);
+        crate::render::filmstrip(&args.out.join("completion.png"), &clips, &doc.parents, 8)?;
+        let fps = blob.fps();
+        crate::render::animate(&args.out.join("completion.gif"), &clips, &doc.parents, fps)?;
+        wrote.extend(["completion.png", "completion.gif"]);
         // The bundled takes carry rotations: the results play on a character too.
         if blob.rotations().is_some() {
             let best = done.get(..1).unwrap_or(&[]);
@@ -160,17 +163,20 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     output::write(&args.out.join("prediction.json"), &doc)?;
     wrote.push("prediction.json");
     if !doc.results.is_empty() {
-        let rows: Vec<_> = doc
-            .results
-            .iter()
-            .take(5)
-            .map(|r| r.frames.clone())
-            .collect();
-        crate::render::filmstrip(&args.out.join("prediction.png"), &rows, &doc.parents, 8)?;
+        let clips = clips(&doc, 5);
+        crate::render::filmstrip(&args.out.join("prediction.png"), &clips, &doc.parents, 8)?;
         wrote.push("prediction.png");
     }
     let dir = args.out.display();
     let files: Vec<String> = wrote.iter().map(|f| format!("{dir}/{f}")).collect();
     println!("wrote {}", files.join(", "));
     Ok(())
+}
+
+/// The first `n` results of a document, as the previews draw them.
+fn clips(doc: &output::OutputJson, n: usize) -> Vec<Clip<'_>> {
+    let results = doc.results.iter().take(n).enumerate();
+    results
+        .map(|(i, r)| Clip::of_result(i, &r.frames, Some(r.cost), Some(r.jumps)))
+        .collect()
 }

@@ -1,31 +1,15 @@
 //! PNG plots of the evaluations (issue 6), drawn with plotters: APD against ADE as the jump
 //! limit J varies, the penalty-reduction curve of transition selection, and QPS against mAP
-//! across code lengths. Text uses DejaVu Sans, embedded in the binary and registered with
-//! plotters' pure-Rust `ab_glyph` backend: no system font is looked up at run time.
+//! across code lengths. Text uses the font of [`crate::render`].
 
+use crate::render::{register_fonts, FONT};
 use anyhow::{anyhow, ensure};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::{register_font, FontStyle};
 use std::path::Path;
-use std::sync::OnceLock;
-
-/// The font family every plot uses (registered on first use).
-pub const FONT: &str = "sans-serif";
-
-/// DejaVu Sans 2.37 (Bitstream Vera license, see `builder/assets/fonts/LICENSE`).
-static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Width and height of every plot, pixels.
 pub const SIZE: (u32, u32) = (900, 600);
-
-/// Registers the bundled font with plotters once; an error if the font does not parse.
-pub fn register_fonts() -> anyhow::Result<()> {
-    static DONE: OnceLock<bool> = OnceLock::new();
-    let ok = *DONE.get_or_init(|| register_font(FONT, FontStyle::Normal, DEJAVU_SANS).is_ok());
-    ensure!(ok, "the bundled DejaVu Sans font does not parse");
-    Ok(())
-}
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plot: {e}")

@@ -1,0 +1,54 @@
+//! `mograph demo` end to end: on the bundled data it writes every file it names, and they
+//! hold what they should.
+
+use std::process::Command;
+
+#[test]
+fn demo_writes_its_results_and_previews() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let run = Command::new(env!("CARGO_BIN_EXE_mograph"))
+        .args(["demo", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{run:?}");
+    let names = [
+        "demo.mgb",
+        "completion.json",
+        "completion.png",
+        "completion.gif",
+        "completion.bvh",
+        "prediction.json",
+        "prediction.png",
+    ];
+    for name in names {
+        let path = out.join(name);
+        assert!(path.is_file(), "{name} missing; stdout:\n{stdout}");
+    }
+    let results = |name: &str| -> serde_json::Value {
+        let text = std::fs::read_to_string(out.join(name)).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["results"].clone()
+    };
+    let completions = results("completion.json");
+    let completions = completions.as_array().unwrap();
+    assert!(!completions.is_empty() && !results("prediction.json").as_array().unwrap().is_empty());
+    // The animation plays the 4 s completion at 25 GIF frames a second, both ends.
+    let frames = completions[0]["frames"].as_array().unwrap().len();
+    assert_eq!(frames, 121, "4 s at 30 fps");
+    let bytes = std::fs::read(out.join("completion.gif")).unwrap();
+    let mut gif = gif::DecodeOptions::new().read_info(&bytes[..]).unwrap();
+    let mut count = 0;
+    while gif.read_next_frame().unwrap().is_some() {
+        count += 1;
+    }
+    assert_eq!(count, 101);
+    for png in ["completion.png", "prediction.png"] {
+        let bytes = std::fs::read(out.join(png)).unwrap();
+        assert!(
+            bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+            "{png} is not a PNG"
+        );
+    }
+}
