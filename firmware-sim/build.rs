@@ -98,7 +98,8 @@ fn mode(m: SearchMode) -> String {
 fn restore(r: &mograph_golden::RestoreOpts) -> String {
     format!(
         "RestoreOptions {{ blend: {}, smooth_sigma: {}, smooth_radius: {}, transition: Transition::{:?}, \
-         foot_lock: {}, contact_height: {}, contact_speed: {}, lock_blend: {}, lock_radius: {} }}",
+         foot_lock: {}, contact_height: {}, contact_speed: {}, lock_blend: {}, lock_radius: {}, \
+         foot_lock_rotations: false }}",
         r.blend,
         f(r.smooth_sigma),
         r.smooth_radius,

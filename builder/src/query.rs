@@ -164,7 +164,10 @@ pub fn restore_all_with(
                     let slots = blob.rotations().map_or(1, |r| r.translation_slots());
                     let mut tr = vec![[0.0f32; 3]; frames * slots];
                     let mut arena =
-                        vec![0u8; RotationRestoreJob::arena_bytes(blob, plan.frames() as usize)];
+                        vec![
+                            0u8;
+                            RotationRestoreJob::arena_bytes(blob, plan.frames() as usize, frames)
+                        ];
                     RotationRestoreJob {
                         blob,
                         plan,

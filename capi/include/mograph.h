@@ -188,6 +188,10 @@ typedef struct MographRestoreOptions {
   uint32_t lock_blend;
   // Contacts needing a larger correction than this (metres) are left as restored.
   float lock_radius;
+  // With `foot_lock`, 1 also locks the feet of [`mograph_restore_rotations`] (its hip,
+  // knee and ankle rotations follow the lock); 0 (the default) leaves the rotations as
+  // restored.
+  uint32_t foot_lock_rotations;
 } MographRestoreOptions;
 
 // Caller-side storage that always fits a [`MographBlob`] (checked at compile time).
@@ -479,13 +483,14 @@ enum MographStatus mograph_blob_rest_offsets(const struct MographBlob *h,
                                              float *offsets,
                                              size_t offsets_cap);
 
-// Arena bytes [`mograph_restore_rotations`] needs for `path` (0 for NULL or a blob
-// without rotations).
+// Arena bytes [`mograph_restore_rotations`] needs to turn `path` into `frames` frames (0
+// for NULL or a blob without rotations).
 //
 // # Safety
 // `h` is NULL or a handle; `path` is NULL or readable.
 size_t mograph_rotation_restore_arena_bytes(const struct MographBlob *h,
-                                            const struct MographPath *path);
+                                            const struct MographPath *path,
+                                            uint32_t frames);
 
 // Turns `path` into the source skeleton's local rotations: `out_rotations` receives
 // `frames * source_joints` quaternions `w, x, y, z` (`4 * source_joints` floats per

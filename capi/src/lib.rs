@@ -1008,6 +1008,10 @@ pub struct MographRestoreOptions {
     pub lock_blend: u32,
     /// Contacts needing a larger correction than this (metres) are left as restored.
     pub lock_radius: f32,
+    /// With `foot_lock`, 1 also locks the feet of [`mograph_restore_rotations`] (its hip,
+    /// knee and ankle rotations follow the lock); 0 (the default) leaves the rotations as
+    /// restored.
+    pub foot_lock_rotations: u32,
 }
 
 impl MographRestoreOptions {
@@ -1026,6 +1030,7 @@ impl MographRestoreOptions {
             contact_speed: o.contact_speed,
             lock_blend: o.lock_blend as u32,
             lock_radius: o.lock_radius,
+            foot_lock_rotations: o.foot_lock_rotations as u32,
         }
     }
     fn to_runtime(self) -> Result<RestoreOptions, MographStatus> {
@@ -1049,6 +1054,11 @@ impl MographRestoreOptions {
             contact_speed: self.contact_speed,
             lock_blend: narrow(self.lock_blend, bad)?,
             lock_radius: self.lock_radius,
+            foot_lock_rotations: match self.foot_lock_rotations {
+                0 => false,
+                1 => true,
+                _ => return Err(bad),
+            },
         })
     }
 }
@@ -1239,8 +1249,8 @@ pub unsafe extern "C" fn mograph_blob_rest_offsets(
     })())
 }
 
-/// Arena bytes [`mograph_restore_rotations`] needs for `path` (0 for NULL or a blob
-/// without rotations).
+/// Arena bytes [`mograph_restore_rotations`] needs to turn `path` into `frames` frames (0
+/// for NULL or a blob without rotations).
 ///
 /// # Safety
 /// `h` is NULL or a handle; `path` is NULL or readable.
@@ -1248,6 +1258,7 @@ pub unsafe extern "C" fn mograph_blob_rest_offsets(
 pub unsafe extern "C" fn mograph_rotation_restore_arena_bytes(
     h: *const MographBlob,
     path: *const MographPath,
+    frames: u32,
 ) -> usize {
     let r = (|| {
         let b = unsafe { blob(h) }?;
@@ -1256,6 +1267,7 @@ pub unsafe extern "C" fn mograph_rotation_restore_arena_bytes(
         Ok::<_, MographStatus>(mograph_runtime::rotations::RotationRestoreJob::arena_bytes(
             b,
             p.frames() as usize,
+            frames as usize,
         ))
     })();
     r.unwrap_or(0)

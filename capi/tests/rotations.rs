@@ -82,10 +82,10 @@ fn rotations_through_the_c_abi() {
     path.segments[0].first = 100;
     path.segments[0].last = 160;
     path.count = 1;
-    let need = unsafe { mograph_rotation_restore_arena_bytes(h, &path) };
+    let frames = 61;
+    let need = unsafe { mograph_rotation_restore_arena_bytes(h, &path, frames as u32) };
     assert!(need > 0);
     let mut arena = vec![0u8; need];
-    let frames = 61;
     let mut rot = vec![0f32; frames * 4 * s];
     let mut tr = vec![0f32; frames * 3 * slots];
     let st = unsafe {
@@ -140,4 +140,36 @@ fn rotations_through_the_c_abi() {
         )
     };
     assert_eq!(st, MographStatus::BadLength);
+
+    // The rotations' foot lock: 1 runs it, anything but 0 or 1 is refused.
+    let mut options: MographRestoreOptions = unsafe { std::mem::zeroed() };
+    unsafe { mograph_restore_options_default(&mut options) };
+    assert_eq!(options.foot_lock_rotations, 0, "off by default");
+    for (flag, want) in [(1, MographStatus::Ok), (2, MographStatus::BadOption)] {
+        options.foot_lock_rotations = flag;
+        let mut locked = vec![0f32; rot.len()];
+        let st = unsafe {
+            mograph_restore_rotations(
+                h,
+                &path,
+                start.as_ptr(),
+                end.as_ptr(),
+                3 * j,
+                std::ptr::null(),
+                std::ptr::null(),
+                0,
+                &options,
+                arena.as_mut_ptr(),
+                arena.len(),
+                locked.as_mut_ptr(),
+                locked.len(),
+                tr.as_mut_ptr(),
+                tr.len(),
+            )
+        };
+        assert_eq!(st, want, "foot_lock_rotations = {flag}");
+        if st == MographStatus::Ok {
+            assert!(locked.iter().all(|v| v.is_finite()));
+        }
+    }
 }

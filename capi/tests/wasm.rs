@@ -249,6 +249,7 @@ fn restore(
         f(r.contact_speed),
         r.lock_blend as u32,
         f(r.lock_radius),
+        0, // foot_lock_rotations: golden queries restore positions only
     ]);
     let n = frames as usize * joints * 3;
     let out = w.alloc(n * 4);

@@ -93,7 +93,7 @@ pub fn rotation_restore_bytes(blob: &Blob, natural: usize, frames: usize) -> usi
     let quats = frames * rot.joints() * core::mem::size_of::<[f32; 4]>();
     let translations = frames * rot.translation_slots() * core::mem::size_of::<[f32; 3]>();
     quats + translations + 2 * (core::mem::align_of::<f32>() - 1)
-        + RotationRestoreJob::arena_bytes(blob, natural)
+        + RotationRestoreJob::arena_bytes(blob, natural, frames)
 }
 
 /// Arena bytes of `frames` output poses (with worst-case alignment padding).

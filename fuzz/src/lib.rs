@@ -10,6 +10,7 @@
 use arbitrary::Arbitrary;
 use mograph_runtime::blob::{align_up, Header, SectionKind, PREFIX_LEN};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions, Transition};
+use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::plan::MAX_JUMPS;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
@@ -267,13 +268,17 @@ pub struct RestoreSpec {
     radius: N,
     transition: N,
     default: bool,
+    lock_rotations: bool,
 }
 
 impl RestoreSpec {
     /// The options.
     pub fn options(self) -> RestoreOptions {
         if self.default {
-            return RestoreOptions::default();
+            return RestoreOptions {
+                foot_lock_rotations: self.lock_rotations,
+                ..RestoreOptions::default()
+            };
         }
         RestoreOptions {
             blend: self.blend.u16(&[0, 1, 10, 65535]),
@@ -284,6 +289,7 @@ impl RestoreSpec {
                 1 => Transition::Network,
                 _ => Transition::Blend,
             },
+            foot_lock_rotations: self.lock_rotations,
             ..RestoreOptions::default()
         }
     }
@@ -302,6 +308,10 @@ pub struct Scratch {
     pub plans: Vec<PathPlan>,
     /// Restore output.
     pub frames: Vec<[f32; 3]>,
+    /// Rotation restore output: local rotations, and translations.
+    pub rotations: Vec<[f32; 4]>,
+    /// See `rotations`.
+    pub translations: Vec<[f32; 3]>,
 }
 
 /// Most frames restored at once (restore cost is linear in them).
@@ -317,6 +327,8 @@ thread_local! {
         matches: vec![PoseMatch::default(); MAX_MATCHES],
         plans: vec![PathPlan::default(); MAX_PLANS],
         frames: vec![[0.0; 3]; MAX_RESTORE_FRAMES * 64],
+        rotations: vec![[0.0; 4]; MAX_RESTORE_FRAMES * 64],
+        translations: vec![[0.0; 3]; MAX_RESTORE_FRAMES * 64],
     });
 }
 
@@ -417,6 +429,41 @@ pub fn restore_and_check(
                 i % j
             );
         }
+    }
+    // The same path through the rotation restore, when the blob has rotations.
+    let Some(rot) = blob.rotations() else {
+        return;
+    };
+    let (n, slots) = (rot.joints(), rot.translation_slots());
+    let rotations = &mut s.rotations[..(frames * n).min(MAX_RESTORE_FRAMES * 64)];
+    let translations = &mut s.translations[..(frames * slots).min(MAX_RESTORE_FRAMES * 64)];
+    let needed = RotationRestoreJob::arena_bytes(blob, natural, frames);
+    let buf = arena_slice(&mut s.arena, misalign, arena.bytes(needed));
+    let r = no_alloc("rotation restore", || {
+        RotationRestoreJob {
+            blob,
+            plan,
+            start,
+            end,
+            start_rotations: None,
+            end_rotations: None,
+            options,
+            out_rotations: rotations,
+            out_translations: translations,
+        }
+        .run(&mut Arena::new(buf))
+    });
+    if r.is_ok() {
+        for (i, q) in rotations.iter().enumerate() {
+            let norm = q.iter().map(|c| c * c).sum::<f32>();
+            assert!(
+                (norm - 1.0).abs() < 1e-3,
+                "rotation of frame {} joint {} is {q:?}",
+                i / n,
+                i % n
+            );
+        }
+        assert!(translations.iter().flatten().all(|c| c.is_finite()));
     }
 }
 

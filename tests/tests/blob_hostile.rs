@@ -61,11 +61,12 @@ fn exercise(blob: &Blob) {
             let _ = blob.pose(0, &mut start);
             let mut rot = vec![[0.0f32; 4]; 12 * r.joints()];
             let mut tr = vec![[0.0f32; 3]; 12 * r.translation_slots()];
-            let mut arena =
-                vec![
-                    0u8;
-                    mograph_runtime::rotations::RotationRestoreJob::arena_bytes(blob, n as usize)
-                ];
+            let mut arena = vec![
+                0u8;
+                mograph_runtime::rotations::RotationRestoreJob::arena_bytes(
+                    blob, n as usize, 12
+                )
+            ];
             let done = mograph_runtime::rotations::RotationRestoreJob {
                 blob,
                 plan: &plan,

@@ -480,7 +480,8 @@ fn fk_gap(blob: &Blob, options: RestoreOptions, label: &str) -> (f32, f32, f32) 
 /// gaps are in the last frames, where positions fade to the end pose linearly and the
 /// rotations by slerp); with position smoothing off, mean 2 mm, 99th percentile 30 mm.
 /// With foot locking on (the default) the legs differ by the lock's correction as well:
-/// mean 14 mm, 99th percentile 131 mm, max 277 mm here.
+/// mean 14 mm, 99th percentile 131 mm, max 277 mm here (rotations locked too,
+/// [`locked_rotations_plant_the_feet`]: mean 11 mm, 99th percentile 100 mm, max 270 mm).
 #[test]
 fn forward_kinematics_of_the_rotations_matches_the_positions() {
     let bytes = graph_with_rotations();
@@ -502,6 +503,88 @@ fn forward_kinematics_of_the_rotations_matches_the_positions() {
     assert!(mean < 0.002 && p99 < 0.03, "{mean} {p99}");
     let (mean, p99, max) = fk_gap(&blob, RestoreOptions::default(), "default restore");
     assert!(mean < 0.02 && p99 < 0.2 && max < 0.35, "{mean} {p99} {max}");
+}
+
+/// Foot skating of the eval (mean horizontal ankle speed, m/s, over the frames whose ankle
+/// is within 2.5 cm of the leg's rest height) of FK of the returned rotations and of the
+/// returned positions, over the completions of [`jumping_results`].
+fn skating(blob: &Blob, options: RestoreOptions) -> (f64, f64) {
+    let rot = blob.rotations().unwrap();
+    let (n, j, slots) = (rot.joints(), blob.joints(), rot.translation_slots());
+    let fps = blob.fps() as f64;
+    let (mut fk_sum, mut pos_sum, mut fk_low, mut pos_low) = (0.0, 0.0, 0usize, 0usize);
+    for m in jumping_results(blob, options) {
+        let q = m.rotations.as_ref().unwrap();
+        let tr = m.translations.as_ref().unwrap();
+        let frames = tr.len() / slots;
+        let set = blob.rest_offset_set(m.plan.segments()[0].first).unwrap();
+        let fk: Vec<Vec<[f32; 3]>> = (0..frames)
+            .map(|f| {
+                let (r, t) = (&q[f * n..(f + 1) * n], &tr[f * slots..(f + 1) * slots]);
+                fk_canonical_in(blob, rot, set, r, t)
+            })
+            .collect();
+        for leg in blob.legs().iter() {
+            let a = leg.ankle as usize;
+            for f in 1..frames {
+                let speed = |p: [f32; 3], o: [f32; 3]| {
+                    ((p[0] - o[0]) as f64).hypot((p[2] - o[2]) as f64) * fps
+                };
+                let (p, o) = (fk[f][a], fk[f - 1][a]);
+                if p[1] - leg.rest_height < 0.025 {
+                    fk_sum += speed(p, o);
+                    fk_low += 1;
+                }
+                let (p, o) = (m.frames[f * j + a], m.frames[(f - 1) * j + a]);
+                if p[1] - leg.rest_height < 0.025 {
+                    pos_sum += speed(p, o);
+                    pos_low += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        fk_low > 100 && pos_low > 100,
+        "too few low frames: {fk_low} {pos_low}"
+    );
+    (fk_sum / fk_low as f64, pos_sum / pos_low as f64)
+}
+
+/// With `foot_lock_rotations` the rotations plant the feet as the positions do: FK of the
+/// rotations skates far less than without it, about as little as the locked positions,
+/// and lies closer to the locked positions; across the jumps the pooled angular-speed
+/// bound of [`angular_velocity_across_jumps_stays_within_the_data`] still holds here
+/// (not per joint: the IK turns a knee up to 2.3 times faster than that knee's 99.9th
+/// percentile, and on Bandai Namco 1.5 times the pooled one, which is why it is opt-in).
+#[test]
+fn locked_rotations_plant_the_feet() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    assert!(!blob.legs().is_empty());
+    let positions_only = RestoreOptions::default();
+    assert!(positions_only.foot_lock && !positions_only.foot_lock_rotations);
+    let locked = RestoreOptions {
+        foot_lock_rotations: true,
+        ..Default::default()
+    };
+    let (fk_off, pos_off) = skating(&blob, positions_only);
+    let (fk_on, pos_on) = skating(&blob, locked);
+    eprintln!(
+        "foot skating, m/s: rotations (FK) {fk_off:.4} unlocked, {fk_on:.4} locked; \
+         positions {pos_off:.4} unlocked, {pos_on:.4} locked"
+    );
+    assert!(fk_on < 0.5 * fk_off, "{fk_on} {fk_off}");
+    assert!(fk_on < 1.5 * pos_on + 0.005, "{fk_on} {pos_on}");
+    assert_eq!(
+        pos_on, pos_off,
+        "the positions do not depend on the rotations' lock"
+    );
+    let (mean_off, p99_off, _) = fk_gap(&blob, positions_only, "rotations not locked");
+    let (mean_on, p99_on, max_on) = fk_gap(&blob, locked, "rotations locked");
+    assert!(mean_on < mean_off && p99_on < p99_off, "{mean_on} {p99_on}");
+    assert!(max_on < 0.35, "{max_on}");
+    let results = jumping_results(&blob, locked);
+    check_angular_velocity("CMU 131, rotations locked", &blob, &results, 5, None);
 }
 
 /// The same on a blob with a transition network: both restores place every segment by

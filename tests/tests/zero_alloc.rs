@@ -172,24 +172,33 @@ fn rotation_restore_does_not_allocate() {
         .unwrap()
         .frame(100, &mut start_rot)
         .unwrap();
-    let need = RotationRestoreJob::arena_bytes(&blob, plans[0].frames() as usize);
+    let need = RotationRestoreJob::arena_bytes(&blob, plans[0].frames() as usize, 121);
     let mut exact_arena = vec![0u8; need];
-    let (r, n) = allocations(|| {
-        RotationRestoreJob {
-            blob: &blob,
-            plan: &plans[0],
-            start: &start,
-            end: Some(&end),
-            start_rotations: Some(&start_rot),
-            end_rotations: None,
-            options: RestoreOptions::default(),
-            out_rotations: &mut rot,
-            out_translations: &mut root,
-        }
-        .run(&mut Arena::new(&mut exact_arena))
-    });
-    assert_eq!(n, 0, "rotation restore allocated");
-    r.unwrap();
+    // Without and with the rotations' foot lock (which takes its scratch from the arena).
+    for lock in [false, true] {
+        let (r, n) = allocations(|| {
+            RotationRestoreJob {
+                blob: &blob,
+                plan: &plans[0],
+                start: &start,
+                end: Some(&end),
+                start_rotations: Some(&start_rot),
+                end_rotations: None,
+                options: RestoreOptions {
+                    foot_lock_rotations: lock,
+                    ..Default::default()
+                },
+                out_rotations: &mut rot,
+                out_translations: &mut root,
+            }
+            .run(&mut Arena::new(&mut exact_arena))
+        });
+        assert_eq!(
+            n, 0,
+            "rotation restore allocated (rotations locked: {lock})"
+        );
+        r.unwrap();
+    }
     // An arena smaller than the clip needs is an error, not a panic (the stated size is an
     // upper bound including alignment padding, so a byte short may still fit).
     let mut short = vec![0u8; need / 2];

@@ -26,10 +26,12 @@ pub enum TransitionArg {
 }
 
 impl TransitionArg {
-    /// Restore options with this transition, foot locking on unless `no_foot_lock`.
-    pub fn restore_options(self, no_foot_lock: bool) -> RestoreOptions {
+    /// Restore options with this transition, foot locking on unless `no_foot_lock`, the
+    /// rotations' feet locked too with `lock_rotations`.
+    pub fn restore_options(self, no_foot_lock: bool, lock_rotations: bool) -> RestoreOptions {
         RestoreOptions {
             foot_lock: !no_foot_lock,
+            foot_lock_rotations: lock_rotations,
             transition: match self {
                 TransitionArg::Auto => Transition::Auto,
                 TransitionArg::Network => Transition::Network,

@@ -41,6 +41,11 @@ pub struct PredictArgs {
     /// leg chains).
     #[arg(long)]
     pub no_foot_lock: bool,
+    /// Lock the feet of the rotations too (`.bvh` and the JSON's `rotations`): the hips,
+    /// knees and ankles turn to plant the feet as the positions do (off by default: the
+    /// IK can turn knees faster than the data near jumps).
+    #[arg(long, conflicts_with = "no_foot_lock")]
+    pub lock_rotations: bool,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -74,7 +79,8 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         horizon,
         a.k,
         options,
-        a.transition.restore_options(a.no_foot_lock),
+        a.transition
+            .restore_options(a.no_foot_lock, a.lock_rotations),
         last_rot.as_deref(),
     )?;
     anyhow::ensure!(

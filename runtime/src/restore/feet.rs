@@ -38,8 +38,8 @@
 //! longer needed at this point, so foot locking adds nothing to
 //! [`RestoreJob::arena_bytes`](super::RestoreJob::arena_bytes).
 //!
-//! The rotation restore ([`crate::rotations`]) is **not** foot-locked: its joint rotations
-//! follow the database clips as restored, without this correction.
+//! The rotation restore ([`crate::rotations`]) runs the same lock on forward kinematics of
+//! its rotations and turns the leg rotations to match (`rotations/feet.rs`).
 
 use super::{at, segments::smoothstep};
 use crate::blob::{Blob, LegChain, MAX_JOINTS};

@@ -72,6 +72,12 @@ pub struct RestoreOptions {
     /// A contact whose lock would move the ankle more than this (metres, horizontal) from
     /// where it was animated is left as animated (a deliberate slide or pivot).
     pub lock_radius: f32,
+    /// With `foot_lock`, also lock the feet of the rotation restore
+    /// ([`RotationRestoreJob`](crate::rotations::RotationRestoreJob)): the same lock on
+    /// forward kinematics of its rotations, written back as hip, knee and ankle rotations,
+    /// so a character playing them plants its feet. Off by default: the IK turns knees
+    /// faster than the data does near some jumps (README, *Foot locking*).
+    pub foot_lock_rotations: bool,
 }
 
 impl Default for RestoreOptions {
@@ -86,12 +92,13 @@ impl Default for RestoreOptions {
             contact_speed: 0.5,
             lock_blend: 10,
             lock_radius: 0.2,
+            foot_lock_rotations: false,
         }
     }
 }
 
 impl RestoreOptions {
-    fn lock_params(&self, fps: f32) -> feet::LockParams {
+    pub(crate) fn lock_params(&self, fps: f32) -> feet::LockParams {
         feet::LockParams {
             height: self.contact_height,
             speed: self.contact_speed,

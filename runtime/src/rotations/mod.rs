@@ -29,12 +29,16 @@
 //! No smoothing is applied to the rotations: with no jump and the natural frame count,
 //! the output is the database's rotations (up to the 48-bit quantization).
 //!
-//! **Not foot-locked.** The position restore's foot locking
-//! ([`RestoreOptions::foot_lock`](crate::restore::RestoreOptions::foot_lock)) is not applied
-//! here: hip and knee rotations are the restored clips', so with locking on the legs' FK
-//! differs from the locked positions by the lock's correction (measured in
-//! `tests/tests/rotations.rs`).
+//! 5. **Foot locking**, when asked for
+//!    ([`RestoreOptions::foot_lock_rotations`](crate::restore::RestoreOptions::foot_lock_rotations)
+//!    with `foot_lock`; off by default): the position restore's contact rule, lock and two-bone IK run on
+//!    forward kinematics of these rotations, and the hip, knee and ankle rotations are
+//!    turned to put the knee and ankle where the lock moved them (`feet.rs`), so a
+//!    character playing the rotations plants its feet as the positions do. FK uses the
+//!    rest offsets of the take the path's first segment plays, the skeleton a BVH export
+//!    of the result carries.
 
+mod feet;
 pub mod quat;
 
 use crate::arena::{Arena, ArenaPlan};
@@ -156,13 +160,19 @@ impl RotationRestoreJob<'_, '_, '_> {
         Ok(())
     }
 
-    /// Arena bytes a rotation restore of a path of `natural` frames needs.
-    pub fn arena_bytes(blob: &Blob, natural: usize) -> usize {
+    /// Arena bytes a rotation restore of a path of `natural` frames into `frames` frames
+    /// needs.
+    pub fn arena_bytes(blob: &Blob, natural: usize, frames: usize) -> usize {
         let s = blob.rotations().map_or(0, |r| r.joints());
         let slots = blob.rotations().map_or(1, |r| r.translation_slots());
         let mut p = ArenaPlan::default();
         p.take::<Quat>(natural.saturating_mul(s));
         p.take::<[f32; 3]>(natural.saturating_mul(slots));
+        if !blob.legs().is_empty() {
+            // Foot locking: a leg's hip, knee and ankle per frame, and the lock's scratch.
+            p.take::<[f32; 3]>(frames.saturating_mul(3));
+            p.take::<[f32; 3]>(frames);
+        }
         p.bytes()
     }
 
@@ -392,6 +402,27 @@ impl RotationRestoreJob<'_, '_, '_> {
             }
         }
 
+        // 5: foot locking on FK of the rotations.
+        let lock =
+            self.options.foot_lock && self.options.foot_lock_rotations && !blob.legs().is_empty();
+        if let (true, Some(rot)) = (lock, blob.rotations()) {
+            let points = arena.take::<[f32; 3]>(frames.saturating_mul(3))?;
+            let corr = arena.take::<[f32; 3]>(frames)?;
+            let first = self.plan.segments().first().map_or(0, |seg| seg.first);
+            let set = blob.rest_offset_set(first).unwrap_or(0);
+            let p = self.options.lock_params(blob.fps());
+            feet::lock_rotations(
+                blob.legs(),
+                rot,
+                set,
+                self.out_rotations,
+                self.out_translations,
+                frames,
+                &p,
+                points,
+                corr,
+            );
+        }
         Ok(())
     }
 }

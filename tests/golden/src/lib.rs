@@ -234,6 +234,9 @@ impl From<RestoreOpts> for RestoreOptions {
             contact_speed: o.contact_speed,
             lock_blend: o.lock_blend,
             lock_radius: o.lock_radius,
+            // Golden queries restore positions only (rotations are compared by the
+            // firmware's rotation build), so the rotations' lock keeps its default.
+            foot_lock_rotations: RestoreOptions::default().foot_lock_rotations,
         }
     }
 }
