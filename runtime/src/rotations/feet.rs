@@ -17,15 +17,7 @@
 
 use super::quat::{self, Quat};
 use crate::blob::{LegChain, RotationsView, SourceSkeleton, MAX_JOINTS};
-use crate::restore::feet::{lock_leg, LockParams};
-
-fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn dot3(a: [f32; 3], b: [f32; 3]) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
+use crate::restore::feet::{dot, lock_leg, sub, LockParams};
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [
@@ -38,7 +30,7 @@ fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 /// The shortest rotation that turns direction `u` onto direction `v` (identity for a zero
 /// or non-finite vector).
 pub(crate) fn from_to(u: [f32; 3], v: [f32; 3]) -> Quat {
-    let (nu, nv) = (libm::sqrtf(dot3(u, u)), libm::sqrtf(dot3(v, v)));
+    let (nu, nv) = (libm::sqrtf(dot(u, u)), libm::sqrtf(dot(v, v)));
     if !(nu > 1e-9 && nv > 1e-9 && nu.is_finite() && nv.is_finite()) {
         return quat::IDENTITY;
     }
@@ -46,7 +38,7 @@ pub(crate) fn from_to(u: [f32; 3], v: [f32; 3]) -> Quat {
         [u[0] / nu, u[1] / nu, u[2] / nu],
         [v[0] / nv, v[1] / nv, v[2] / nv],
     );
-    let d = dot3(u, v);
+    let d = dot(u, v);
     if d < -0.999_999 {
         // Opposite: half a turn about any axis perpendicular to u.
         let axis = if libm::fabsf(u[0]) < 0.9 {
@@ -211,7 +203,7 @@ pub(crate) fn lock_rotations(
             let (Some(&new_knee), Some(&new_ankle)) = (new.get(1), new.get(2)) else {
                 return;
             };
-            let moved = |a: [f32; 3], b: [f32; 3]| dot3(sub(a, b), sub(a, b)) > 1e-12;
+            let moved = |a: [f32; 3], b: [f32; 3]| dot(sub(a, b), sub(a, b)) > 1e-12;
             if !moved(new_knee, knee) && !moved(new_ankle, ankle) {
                 continue;
             }
@@ -272,7 +264,7 @@ mod tests {
         for (u, v) in cases {
             let q = from_to(u, v);
             let got = quat::rotate(q, u);
-            let (nu, nv) = (libm::sqrtf(dot3(u, u)), libm::sqrtf(dot3(v, v)));
+            let (nu, nv) = (libm::sqrtf(dot(u, u)), libm::sqrtf(dot(v, v)));
             let want = [v[0] / nv * nu, v[1] / nv * nu, v[2] / nv * nu];
             assert!(close(got, want), "{u:?} -> {v:?}: {got:?}");
         }
