@@ -51,4 +51,50 @@ fn demo_writes_its_results_and_previews() {
             "{png} is not a PNG"
         );
     }
+
+    // The demo's graph, asked for the same completion as BVH, with and without the
+    // rotations' foot lock: both play, and the lock changes the legs.
+    let take = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/cmu/131_02.bvh");
+    let take = take.display();
+    let bvh = |name: &str, extra: &[&str]| -> String {
+        let path = out.join(name);
+        let run = Command::new(env!("CARGO_BIN_EXE_mograph"))
+            .args(["complete", "--graph"])
+            .arg(out.join("demo.mgb"))
+            .args([
+                "--from",
+                &format!("{take}@62"),
+                "--to",
+                &format!("{take}@182"),
+            ])
+            .args(["--seconds", "4", "-k", "1", "--out"])
+            .arg(&path)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{extra:?}: {run:?}");
+        std::fs::read_to_string(path).unwrap()
+    };
+    let plain = bvh("plain.bvh", &[]);
+    let locked = bvh("locked.bvh", &["--lock-rotations"]);
+    assert!(plain.starts_with("HIERARCHY") && locked.starts_with("HIERARCHY"));
+    assert_ne!(plain, locked, "the lock did not move a leg");
+    let both = Command::new(env!("CARGO_BIN_EXE_mograph"))
+        .args([
+            "complete", "--graph", "x.mgb", "--from", "a@1", "--to", "b@2",
+        ])
+        .args([
+            "--seconds",
+            "1",
+            "--out",
+            "x.bvh",
+            "--lock-rotations",
+            "--no-foot-lock",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        !both.status.success(),
+        "--lock-rotations needs the foot lock"
+    );
 }
