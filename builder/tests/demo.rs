@@ -22,6 +22,7 @@ fn demo_writes_its_results_and_previews() {
         "completion.bvh",
         "prediction.json",
         "prediction.png",
+        "prediction.gif",
     ];
     for name in names {
         let path = out.join(name);

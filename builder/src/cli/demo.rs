@@ -2,7 +2,7 @@
 //!
 //! Builds a graph from four of the five bundled CMU takes, then asks it for a completion
 //! and a prediction with poses from the fifth (a take the graph has never seen), writes
-//! both as JSON and draws them (filmstrips, and an animation of the completion).
+//! both as JSON and draws them (filmstrips and animations).
 
 use crate::output::{self, QueryJson};
 use crate::pipeline::{self, BuildOptions};
@@ -165,7 +165,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     if !doc.results.is_empty() {
         let clips = clips(&doc, 5);
         crate::render::filmstrip(&args.out.join("prediction.png"), &clips, &doc.parents, 8)?;
-        wrote.push("prediction.png");
+        let fps = blob.fps();
+        crate::render::animate(&args.out.join("prediction.gif"), &clips, &doc.parents, fps)?;
+        wrote.extend(["prediction.png", "prediction.gif"]);
     }
     let dir = args.out.display();
     let files: Vec<String> = wrote.iter().map(|f| format!("{dir}/{f}")).collect();
