@@ -552,10 +552,11 @@ fn skating(blob: &Blob, options: RestoreOptions) -> (f64, f64) {
 
 /// With `foot_lock_rotations` the rotations plant the feet as the positions do: FK of the
 /// rotations skates far less than without it, about as little as the locked positions,
-/// and lies closer to the locked positions; across the jumps the pooled angular-speed
-/// bound of [`angular_velocity_across_jumps_stays_within_the_data`] still holds here
-/// (not per joint: the IK turns a knee up to 2.3 times faster than that knee's 99.9th
-/// percentile, and on Bandai Namco 1.5 times the pooled one, which is why it is opt-in).
+/// and lies closer to the locked positions; across the jumps the angular-speed bounds of
+/// [`angular_velocity_across_jumps_stays_within_the_data`] hold here with 20% more room
+/// per joint (the IK turns a knee 1.09 times faster than that knee's 99.9th percentile at
+/// the database's pace; 2.3 times before the IK kept the bend of a straightened knee, and
+/// 2.2 times on CMU subjects 2 and 5 still, which is why the lock is opt-in).
 #[test]
 fn locked_rotations_plant_the_feet() {
     let bytes = graph_with_rotations();
@@ -584,7 +585,7 @@ fn locked_rotations_plant_the_feet() {
     assert!(mean_on < mean_off && p99_on < p99_off, "{mean_on} {p99_on}");
     assert!(max_on < 0.35, "{max_on}");
     let results = jumping_results(&blob, locked);
-    check_angular_velocity("CMU 131, rotations locked", &blob, &results, 5, None);
+    check_angular_velocity("CMU 131, rotations locked", &blob, &results, 5, Some(1.2));
 }
 
 /// The same on a blob with a transition network: both restores place every segment by

@@ -95,6 +95,20 @@ pub(crate) fn two_bone_ik(
     ankle: [f32; 3],
     target: [f32; 3],
 ) -> ([f32; 3], [f32; 3]) {
+    two_bone_ik_bending(hip, knee, ankle, target, None)
+}
+
+/// [`two_bone_ik`], with the knee bent towards `bend` (a direction; its part across the
+/// hip-target line is used) when given and not along that line, instead of the given
+/// knee's own bend: for a caller that knows which way the knee bends where the given leg
+/// is straight and its own bend says nothing.
+pub(crate) fn two_bone_ik_bending(
+    hip: [f32; 3],
+    knee: [f32; 3],
+    ankle: [f32; 3],
+    target: [f32; 3],
+    bend: Option<[f32; 3]>,
+) -> ([f32; 3], [f32; 3]) {
     let unchanged = (knee, ankle);
     let l1 = norm(sub(knee, hip));
     let l2 = norm(sub(ankle, knee));
@@ -137,7 +151,13 @@ pub(crate) fn two_bone_ik(
     let given = sub(ankle, hip);
     let gl = norm(given);
     let mut pole = [0.0f32; 3];
-    if gl > 1e-6 {
+    if let Some(b) = bend.filter(|b| finite(*b)) {
+        let across = sub(b, scale(dir, dot(b, dir)));
+        if norm(across) > 1e-3 * norm(b) {
+            pole = across;
+        }
+    }
+    if norm(pole) < 1e-6 && gl > 1e-6 {
         let g = scale(given, 1.0 / gl);
         let bend = sub(v, scale(g, dot(v, g)));
         if norm(bend) > 1e-3 * l1 {
@@ -504,6 +524,26 @@ mod tests {
             // The knee still bends forward (+z), as the animated one did.
             assert!(nk[2] > 0.0, "{nk:?}");
         }
+    }
+
+    #[test]
+    fn ik_bends_a_straight_leg_towards_the_hint() {
+        // A straight leg, the target pulled in: on its own the IK picks some side.
+        let (h, k, a) = ([0.0, 1.0, 0.0], [0.0, 0.55, 0.0], [0.0, 0.1, 0.0]);
+        let target = [0.0, 0.3, 0.05];
+        for hint in [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]] {
+            let (nk, na) = two_bone_ik_bending(h, k, a, target, Some(hint));
+            assert!(dist(na, target) < 1e-4, "{na:?}");
+            assert!((dist(nk, h) - 0.45).abs() < 1e-4 && (dist(na, nk) - 0.45).abs() < 1e-4);
+            // The knee stands off the hip-target line on the hint's side.
+            let mid = [0.0, 0.65, 0.025];
+            assert!(dot(sub(nk, mid), hint) > 0.1, "hint {hint:?}: knee {nk:?}");
+        }
+        // Without a hint (or with one along the leg) it is the plain IK.
+        let plain = two_bone_ik(h, k, a, target);
+        assert_eq!(two_bone_ik_bending(h, k, a, target, None), plain);
+        let along = sub(target, h);
+        assert_eq!(two_bone_ik_bending(h, k, a, target, Some(along)), plain);
     }
 
     #[test]
