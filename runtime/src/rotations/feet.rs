@@ -1,6 +1,6 @@
 //! Foot locking for the rotation restore: the position restore's contact rule, lock and
 //! two-bone IK ([`crate::restore::feet`]) run on forward kinematics of the restored
-//! rotations, and the moved knee and ankle written back as hip and knee rotations.
+//! rotations, and the moved knee and ankle written back as hip, knee and ankle rotations.
 //!
 //! Per leg of the blob's `leg_chains` (canonical joints), on its source joints (each a
 //! plain pick of one source joint, hip → knee → ankle a chain of parents; a leg that is
@@ -10,10 +10,12 @@
 //!    the chain, the rest offsets of offset set `set` or the animated local translations).
 //! 2. The lock of the position restore on those three joints (same options, so the same
 //!    contacts a positions-only caller would see, up to the positions' smoothing).
-//! 3. Where it moved the knee or the ankle: the hip's rotation turns the old thigh onto
-//!    the new one, the knee's turns the shin likewise, and the ankle's local rotation is
-//!    changed so that the foot keeps its global orientation (toes move rigidly with it).
-//!    Bone lengths are the skeleton's, so only rotations change.
+//! 3. Where it moved the ankle: two-bone IK towards the locked ankle, the knee bent the way
+//!    the clip bends it, or where the clip's knee is straight (its own bend says nothing)
+//!    the way the nearest earlier bent frame bends it. Then the hip's rotation turns the
+//!    old thigh onto the new one, the knee's turns the shin likewise, and the ankle's local
+//!    rotation is changed so that the foot keeps its global orientation (toes move rigidly
+//!    with it). Bone lengths are the skeleton's, so only rotations change.
 
 use super::quat::{self, Quat};
 use crate::blob::{LegChain, RotationsView, SourceSkeleton, MAX_JOINTS};
