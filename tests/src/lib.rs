@@ -71,6 +71,33 @@ pub fn held_out_take() -> (Vec<[f32; 3]>, usize) {
     (c.positions, j)
 }
 
+/// Frames where a knee's bend turns over: both this frame's and the next frame's knee
+/// stand off their hip-ankle line by more than 5% of the thigh, and the two offsets point
+/// more than 90 degrees apart (a knee that folds the wrong way for a frame).
+pub fn knee_flips(out: &[[f32; 3]], j: usize, legs: &[(usize, usize, usize)]) -> usize {
+    let bend = |f: usize, (h, k, a): (usize, usize, usize)| {
+        let (hip, knee, ankle) = (out[f * j + h], out[f * j + k], out[f * j + a]);
+        let thigh: Vec<f32> = (0..3).map(|i| knee[i] - hip[i]).collect();
+        let leg: Vec<f32> = (0..3).map(|i| ankle[i] - hip[i]).collect();
+        let dot = |x: &[f32], y: &[f32]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f32>();
+        let t = dot(&thigh, &leg) / dot(&leg, &leg);
+        let off: Vec<f32> = (0..3).map(|i| thigh[i] - leg[i] * t).collect();
+        (dot(&off, &off).sqrt() > 0.05 * dot(&thigh, &thigh).sqrt()).then_some(off)
+    };
+    let frames = out.len() / j;
+    let mut flips = 0;
+    for &leg in legs {
+        for f in 1..frames {
+            if let (Some(x), Some(y)) = (bend(f - 1, leg), bend(f, leg)) {
+                if x.iter().zip(&y).map(|(p, q)| p * q).sum::<f32>() < 0.0 {
+                    flips += 1;
+                }
+            }
+        }
+    }
+    flips
+}
+
 /// Distance between two points.
 pub fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()

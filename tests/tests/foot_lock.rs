@@ -8,7 +8,7 @@ use mograph_runtime::blob::SectionKind;
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::search::PathPlan;
 use mograph_runtime::{Arena, Blob, BlobError};
-use mograph_tests::{dist, exact_completions, graph_without_held_out, held_out_take};
+use mograph_tests::{dist, exact_completions, graph_without_held_out, held_out_take, knee_flips};
 use mograph_tests::{reassemble, section, section_mut, split};
 
 /// The exact-search completions the tests restore (see [`exact_completions`]).
@@ -135,7 +135,13 @@ fn locked_completions_skate_less_and_keep_the_contract() {
     let floor: Vec<f32> = blob.legs().iter().map(|l| l.rest_height).collect();
     let feet: Vec<usize> = blob.legs().iter().map(|l| l.ankle as usize).collect();
     let parents: Vec<Option<usize>> = (0..j).map(|q| blob.parent(q)).collect();
+    let legs: Vec<(usize, usize, usize)> = blob
+        .legs()
+        .iter()
+        .map(|l| (l.hip as usize, l.knee as usize, l.ankle as usize))
+        .collect();
     let (mut skate_on, mut skate_off, mut n) = (0.0, 0.0, 0);
+    let (mut flips_on, mut flips_off, mut leg_frames) = (0, 0, 0);
     for (s, frames) in [(20usize, 150usize), (100, 240), (300, 300)] {
         let e = s + frames;
         if (e + 1) * j > take.len() {
@@ -175,6 +181,9 @@ fn locked_completions_skate_less_and_keep_the_contract() {
                 }
             }
             assert!(on.iter().flatten().all(|v| v.is_finite()));
+            flips_on += knee_flips(&on, j, &legs);
+            flips_off += knee_flips(&off, j, &legs);
+            leg_frames += frames * legs.len();
             skate_on += foot_skating(&on, j, &feet, &floor, 0.025, fps);
             skate_off += foot_skating(&off, j, &feet, &floor, 0.025, fps);
             n += 1;
@@ -187,4 +196,6 @@ fn locked_completions_skate_less_and_keep_the_contract() {
         skate_off / n as f64
     );
     assert!(skate_on < skate_off, "{skate_on} vs {skate_off}");
+    eprintln!("knee flips in {leg_frames} leg-frames: {flips_on} locked, {flips_off} unlocked");
+    assert!(flips_on <= flips_off, "the lock folded a knee backwards");
 }

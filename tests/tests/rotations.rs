@@ -13,7 +13,9 @@ use mograph_runtime::blob::{RotationsView, SequenceRef};
 use mograph_runtime::restore::{RestoreOptions, Transition};
 use mograph_runtime::search::{CompletionOptions, SearchMode, Segment};
 use mograph_runtime::Blob;
-use mograph_tests::{bundled, dist, graph_with_rotations, graph_with_rotations_and_net};
+use mograph_tests::{
+    bundled, dist, graph_with_rotations, graph_with_rotations_and_net, knee_flips,
+};
 use std::path::Path;
 
 /// Rotation angle between two unit quaternions (from the chord: exact for small angles).
@@ -586,6 +588,40 @@ fn locked_rotations_plant_the_feet() {
     assert!(max_on < 0.35, "{max_on}");
     let results = jumping_results(&blob, locked);
     check_angular_velocity("CMU 131, rotations locked", &blob, &results, 5, Some(1.2));
+}
+
+/// The positions' foot lock pulls knees that the completions have straight into a bend;
+/// each must fold the way its leg folds around it, never backwards for a frame (the IK
+/// once took its fallback side there: one flip in 4,800 leg-frames of these completions).
+#[test]
+fn the_positions_lock_never_folds_a_knee_backwards() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let j = blob.joints();
+    let legs: Vec<(usize, usize, usize)> = blob
+        .legs()
+        .iter()
+        .map(|l| (l.hip as usize, l.knee as usize, l.ankle as usize))
+        .collect();
+    let count = |options: RestoreOptions| -> (usize, usize) {
+        let results = jumping_results(&blob, options);
+        let leg_frames = results.iter().map(|m| m.frames.len() / j).sum::<usize>() * legs.len();
+        (
+            results
+                .iter()
+                .map(|m| knee_flips(&m.frames, j, &legs))
+                .sum(),
+            leg_frames,
+        )
+    };
+    let (locked, leg_frames) = count(RestoreOptions::default());
+    let (unlocked, _) = count(RestoreOptions {
+        foot_lock: false,
+        ..Default::default()
+    });
+    eprintln!("knee flips in {leg_frames} leg-frames: {locked} locked, {unlocked} unlocked");
+    assert!(leg_frames > 4000);
+    assert!(locked <= unlocked, "{locked} vs {unlocked}");
 }
 
 /// The same on a blob with a transition network: both restores place every segment by

@@ -29,8 +29,9 @@
 //!    (windowed by 16 f²(1 - f)²): at rest on both locks, the swing's shape kept in between. The
 //!    first and last frames are untouched.
 //! 4. **IK.** Hip fixed, the knee is solved analytically in the plane through the hip and
-//!    the ankle target that holds the animated knee's bend direction, both bone lengths kept
-//!    exactly; a target out of reach gets the leg straightened towards it, and the last 2%
+//!    the ankle target that holds the animated knee's bend direction (where the animated
+//!    knee is nearly straight, that of the nearest earlier bent frame, so a straight knee
+//!    pulled into a bend never folds backwards), both bone lengths kept exactly; a target out of reach gets the leg straightened towards it, and the last 2%
 //!    of the reach is soft (the usual soft IK), so a leg pulled straight does not snap. Joints below
 //!    the ankle (its descendants: toes, if any) move rigidly with it.
 //!
@@ -88,7 +89,9 @@ const SOFT_REACH: f32 = 0.02;
 /// closer than the bones can fold) gets the nearest reachable point on the line from the
 /// hip towards it; within the last 2% of the leg's length (beyond the given leg's own
 /// extension) the reach goes soft, so the leg straightens smoothly. Returns `(knee, ankle)`, or the given ones when the chain is degenerate
-/// (zero-length bones or a target on the hip) or anything is not finite.
+/// (zero-length bones or a target on the hip) or anything is not finite. The lock calls
+/// [`two_bone_ik_bending`], which is this with a bend hint for straight knees.
+#[cfg(test)]
 pub(crate) fn two_bone_ik(
     hip: [f32; 3],
     knee: [f32; 3],
@@ -96,6 +99,25 @@ pub(crate) fn two_bone_ik(
     target: [f32; 3],
 ) -> ([f32; 3], [f32; 3]) {
     two_bone_ik_bending(hip, knee, ankle, target, None)
+}
+
+/// The unit direction in which the knee stands off the hip-ankle line, when it does by
+/// more than 5% of the thigh (about 6 degrees of bend; a straighter leg's is noise).
+pub(crate) fn knee_bend(hip: [f32; 3], knee: [f32; 3], ankle: [f32; 3]) -> Option<[f32; 3]> {
+    let (thigh, leg) = (sub(knee, hip), sub(ankle, hip));
+    let ll = dot(leg, leg);
+    if !(ll > 1e-12 && ll.is_finite()) {
+        return None;
+    }
+    let t = dot(thigh, leg) / ll;
+    let off = [
+        thigh[0] - leg[0] * t,
+        thigh[1] - leg[1] * t,
+        thigh[2] - leg[2] * t,
+    ];
+    let n = libm::sqrtf(dot(off, off));
+    let l1 = libm::sqrtf(dot(thigh, thigh));
+    (n > 0.05 * l1 && n.is_finite()).then(|| [off[0] / n, off[1] / n, off[2] / n])
 }
 
 /// [`two_bone_ik`], with the knee bent towards `bend` (a direction; its part across the
@@ -460,20 +482,36 @@ pub(crate) fn lock_leg(
         }
     }
 
-    // 4: IK, frame by frame; the first and last frames are never touched.
-    for (u, c) in corr.iter().enumerate().take(last).skip(1) {
-        if c[0] == 0.0 && c[1] == 0.0 {
+    // 4: IK, frame by frame; the first and last frames are never touched. Where the
+    // animated knee is (nearly) straight its own bend says nothing about which way to
+    // fold it, and the IK's fallback could fold it backwards for a frame; there the knee
+    // bends the way the nearest earlier bent frame's does (the first bent frame's, before
+    // any), carried along the scan.
+    let leg_at = |out: &[[f32; 3]], u: usize| {
+        Some((
+            out.get(at(u, j, hip)).copied()?,
+            out.get(at(u, j, knee)).copied()?,
+            out.get(at(u, j, ankle)).copied()?,
+        ))
+    };
+    let bend_at =
+        |out: &[[f32; 3]], u: usize| leg_at(out, u).and_then(|(h, k, a)| knee_bend(h, k, a));
+    let mut carried = (0..frames).find_map(|u| bend_at(out, u));
+    for (u, c) in corr.iter().enumerate().take(last) {
+        let own = bend_at(out, u);
+        if own.is_some() {
+            carried = own;
+        }
+        if u == 0 || (c[0] == 0.0 && c[1] == 0.0) {
             continue;
         }
-        let (Some(h), Some(k), Some(a)) = (
-            out.get(at(u, j, hip)).copied(),
-            out.get(at(u, j, knee)).copied(),
-            out.get(at(u, j, ankle)).copied(),
-        ) else {
+        let Some((h, k, a)) = leg_at(out, u) else {
             continue;
         };
         let target = [a[0] + c[0], a[1], a[2] + c[1]];
-        let (nk, na) = two_bone_ik(h, k, a, target);
+        // A bent knee keeps its own bend (the plain IK, bit for bit).
+        let hint = if own.is_some() { None } else { carried };
+        let (nk, na) = two_bone_ik_bending(h, k, a, target, hint);
         let moved = sub(na, a);
         if let Some(o) = out.get_mut(at(u, j, knee)) {
             *o = nk;

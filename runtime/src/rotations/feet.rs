@@ -19,7 +19,7 @@
 
 use super::quat::{self, Quat};
 use crate::blob::{LegChain, RotationsView, SourceSkeleton, MAX_JOINTS};
-use crate::restore::feet::{dot, lock_leg, sub, two_bone_ik_bending, LockParams};
+use crate::restore::feet::{dot, knee_bend, lock_leg, sub, two_bone_ik_bending, LockParams};
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [
@@ -52,25 +52,6 @@ pub(crate) fn from_to(u: [f32; 3], v: [f32; 3]) -> Quat {
     }
     let c = cross(u, v);
     quat::normalize([1.0 + d, c[0], c[1], c[2]])
-}
-
-/// The unit direction in which the knee stands off the hip-ankle line, when it does by
-/// more than 5% of the thigh (about 6 degrees of bend; a straighter leg's is noise).
-fn knee_bend(hip: [f32; 3], knee: [f32; 3], ankle: [f32; 3]) -> Option<[f32; 3]> {
-    let (thigh, leg) = (sub(knee, hip), sub(ankle, hip));
-    let ll = dot(leg, leg);
-    if !(ll > 1e-12 && ll.is_finite()) {
-        return None;
-    }
-    let t = dot(thigh, leg) / ll;
-    let off = [
-        thigh[0] - leg[0] * t,
-        thigh[1] - leg[1] * t,
-        thigh[2] - leg[2] * t,
-    ];
-    let n = libm::sqrtf(dot(off, off));
-    let l1 = libm::sqrtf(dot(thigh, thigh));
-    (n > 0.05 * l1 && n.is_finite()).then(|| [off[0] / n, off[1] / n, off[2] / n])
 }
 
 /// Replaces every zero entry by the nearest earlier non-zero one (the first non-zero one
