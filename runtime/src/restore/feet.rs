@@ -689,6 +689,41 @@ mod tests {
     }
 
     #[test]
+    fn a_straight_knee_pulled_into_a_bend_folds_like_its_neighbours() {
+        let frames = 41;
+        let leg = leg_of_four();
+        let below = [false, false, false, true];
+        // The sliding clip (knee bent towards +z), with the knee exactly on the hip-ankle
+        // line in frames 22 to 28: there the lock pulls the ankle back towards the hip
+        // (the contact's mean is frame 20's), so the straight leg must bend, and its own
+        // bend says nothing about which way.
+        let mut out = sliding(frames);
+        for t in 22..=28 {
+            let (h, a) = (out[t * 4], out[t * 4 + 2]);
+            out[t * 4 + 1] = scale(add(h, a), 0.5);
+        }
+        let orig = out.clone();
+        let mut scratch = zeroed(frames);
+        lock_leg(&mut out, 4, frames, &leg, &below, &params(), &mut scratch);
+        let mut bent = 0;
+        for t in 22..=28 {
+            let (h, k, a) = (out[t * 4], out[t * 4 + 1], out[t * 4 + 2]);
+            assert!(
+                dist(a, orig[t * 4 + 2]) > 1e-4,
+                "frame {t}: the lock moved no ankle"
+            );
+            let d = sub(a, h);
+            let off = sub(sub(k, h), scale(d, dot(sub(k, h), d) / dot(d, d)));
+            if norm(off) > 1e-3 {
+                bent += 1;
+                // The bend of frames 0 to 21 (+z), not sideways or backwards.
+                assert!(off[2] > 0.9 * norm(off), "frame {t}: {off:?}");
+            }
+        }
+        assert!(bent >= 3, "{bent}");
+    }
+
+    #[test]
     fn fast_or_high_feet_and_far_locks_are_left_alone() {
         let frames = 41;
         let leg = leg_of_four();

@@ -9,17 +9,16 @@
 //! 1. FK of the leg's source joints in every frame (root translation, the rotations along
 //!    the chain, the rest offsets of offset set `set` or the animated local translations).
 //! 2. The lock of the position restore on those three joints (same options, so the same
-//!    contacts a positions-only caller would see, up to the positions' smoothing).
-//! 3. Where it moved the ankle: two-bone IK towards the locked ankle, the knee bent the way
-//!    the clip bends it, or where the clip's knee is straight (its own bend says nothing)
-//!    the way the nearest earlier bent frame bends it. Then the hip's rotation turns the
-//!    old thigh onto the new one, the knee's turns the shin likewise, and the ankle's local
+//!    contacts a positions-only caller would see, up to the positions' smoothing), with
+//!    its two-bone IK: the knee bent the way the clip bends it, or where the clip's knee
+//!    is straight (its own bend says nothing) the way the nearest earlier bent frame does.
+//! 3. Where it moved the ankle, the hip's rotation turns the old thigh onto the new one, the knee's turns the shin likewise, and the ankle's local
 //!    rotation is changed so that the foot keeps its global orientation (toes move rigidly
 //!    with it). Bone lengths are the skeleton's, so only rotations change.
 
 use super::quat::{self, Quat};
 use crate::blob::{LegChain, RotationsView, SourceSkeleton, MAX_JOINTS};
-use crate::restore::feet::{dot, knee_bend, lock_leg, sub, two_bone_ik_bending, LockParams};
+use crate::restore::feet::{dot, lock_leg, sub, LockParams};
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [
@@ -52,21 +51,6 @@ pub(crate) fn from_to(u: [f32; 3], v: [f32; 3]) -> Quat {
     }
     let c = cross(u, v);
     quat::normalize([1.0 + d, c[0], c[1], c[2]])
-}
-
-/// Replaces every zero entry by the nearest earlier non-zero one (the first non-zero one
-/// before it), so a straight stretch keeps the bend it was entered with.
-fn fill_gaps(v: &mut [[f32; 3]]) {
-    let mut last = v.iter().copied().find(|b| *b != [0.0; 3]);
-    for b in v.iter_mut() {
-        if *b == [0.0; 3] {
-            if let Some(l) = last {
-                *b = l;
-            }
-        } else {
-            last = Some(*b);
-        }
-    }
 }
 
 /// A leg on the source skeleton: the joints from the root down to its ankle, root first.
@@ -203,29 +187,8 @@ pub(crate) fn lock_rotations(
             rest_height: leg.rest_height,
         };
         lock_leg(points, 3, frames, &three, &[false; 3], p, corr);
-        // 3: which way the knee bends in every frame, for the IK below: where the clip's
-        // leg is (nearly) straight its own bend says nothing, and the IK could bend the
-        // knee backwards; there the nearest frame's bend holds (`corr` is free again).
-        let Some(bends) = corr.get_mut(..frames) else {
-            return;
-        };
-        for (f, b) in bends.iter_mut().enumerate() {
-            *b = [0.0; 3];
-            let Some(pose) = fk(rotations, f, &source) else {
-                return;
-            };
-            let Some([h, k, a]) = pose.hka() else { return };
-            let (Some(&hip), Some(&knee), Some(&ankle)) =
-                (pose.pos.get(h), pose.pos.get(k), pose.pos.get(a))
-            else {
-                return;
-            };
-            if let Some(d) = knee_bend(hip, knee, ankle) {
-                *b = d;
-            }
-        }
-        fill_gaps(bends);
-        // 4: rotations that put the knee and ankle where the lock moved them.
+        // 3: rotations that put the knee and ankle where the lock moved them (its IK kept
+        // each knee's bend, and a straight knee's nearest earlier one).
         for f in 0..frames {
             let Some(pose) = fk(rotations, f, &source) else {
                 return;
@@ -239,16 +202,14 @@ pub(crate) fn lock_rotations(
             else {
                 return;
             };
-            let (Some(&locked_ankle), Some(&bend)) = (new.get(2), bends.get(f)) else {
+            let (Some(&new_knee), Some(&new_ankle)) = (new.get(1), new.get(2)) else {
                 return;
             };
             // Frames the lock left alone keep their rotations.
             let moved = |a: [f32; 3], b: [f32; 3]| dot(sub(a, b), sub(a, b)) > 1e-12;
-            if !moved(locked_ankle, ankle) {
+            if !moved(new_ankle, ankle) {
                 continue;
             }
-            let bend = (bend != [0.0; 3]).then_some(bend);
-            let (new_knee, new_ankle) = two_bone_ik_bending(hip, knee, ankle, locked_ankle, bend);
 
             // The hip's parent's global rotation (none for a hip that is the root).
             let g_parent = match h.checked_sub(1) {
@@ -316,24 +277,5 @@ mod tests {
             from_to([f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0]),
             quat::IDENTITY
         );
-    }
-
-    #[test]
-    fn a_straight_stretch_keeps_the_bend_it_was_entered_with() {
-        let (hip, ankle) = ([0.0, 1.0, 0.0], [0.0, 0.1, 0.0]);
-        // Bent forward (+z), straight, bent back (-z).
-        assert_eq!(
-            knee_bend(hip, [0.0, 0.55, 0.2], ankle),
-            Some([0.0, 0.0, 1.0])
-        );
-        assert_eq!(knee_bend(hip, [0.0, 0.55, 0.001], ankle), None);
-        assert_eq!(knee_bend(hip, [0.0, 0.55, 0.0], hip), None);
-        let (z, f, b) = ([0.0; 3], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]);
-        let mut v = [z, z, f, z, z, b, z];
-        fill_gaps(&mut v);
-        assert_eq!(v, [f, f, f, f, f, b, b]);
-        let mut none = [z; 3];
-        fill_gaps(&mut none);
-        assert_eq!(none, [z; 3]);
     }
 }
