@@ -4,7 +4,8 @@
 # (`--plots`) go to docs/plots/ and are linked under their table.
 #   scripts/eval.sh [DATA]          NET=path/to/section.mgtn for the transition-network column
 #                                   (default out/eval/bn-net.mgtn; TRAIN_NET=1 trains it there
-#                                   when it is missing: about 9 minutes plus building burn)
+#                                   when it is missing: about 9 minutes plus building burn;
+#                                   ONLY="bn-pose-search ..." reruns only the tables named)
 #
 # Splits (held-out takes are never in the graph):
 #   Bandai Namco: the sorted list of all .bvh.gz takes; `awk 'NR % 5 == 1'` is the test part.
@@ -17,7 +18,7 @@ cd "$(dirname "$0")/.."
 DATA=$(realpath "${1:-../shared/data}")
 OUT=out/eval
 mkdir -p "$OUT" docs/plots
-rm -f docs/plots/*.png # every plot is redrawn by the runs below (their --plots)
+[ -n "${ONLY:-}" ] || rm -f docs/plots/*.png # every plot is redrawn by the runs below (their --plots)
 cargo build -q --release -p mograph --no-default-features # eval needs no training (burn)
 M=./target/release/mograph
 
@@ -57,6 +58,12 @@ fi
 run() { # name, eval args...
   local name=$1
   shift
+  # ONLY="name ..." reruns just those tables and reassembles the section from the others'
+  # kept markdown (a timing table re-measured on a quiet machine, say).
+  if [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $name "* ]]; then
+    [ -f "$OUT/$name.md" ] || { echo "ONLY: no earlier $OUT/$name.md to reuse" >&2; exit 1; }
+    return
+  fi
   echo "== $name: mograph eval $*" >&2
   echo "mograph eval $*" > "$OUT/$name.cmd"
   local t0=$SECONDS
