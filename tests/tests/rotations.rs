@@ -555,10 +555,11 @@ fn skating(blob: &Blob, options: RestoreOptions) -> (f64, f64) {
 /// With `foot_lock_rotations` the rotations plant the feet as the positions do: FK of the
 /// rotations skates far less than without it, about as little as the locked positions,
 /// and lies closer to the locked positions; across the jumps the angular-speed bounds of
-/// [`angular_velocity_across_jumps_stays_within_the_data`] hold here with 20% more room
-/// per joint (the IK turns a knee 1.09 times faster than that knee's 99.9th percentile at
-/// the database's pace; 2.3 times before the IK kept the bend of a straightened knee, and
-/// 2.2 times on CMU subjects 2 and 5 still, which is why the lock is opt-in).
+/// [`angular_velocity_across_jumps_stays_within_the_data`] hold here with 10% more room
+/// per joint, as on CMU subjects 2 and 5 (the IK turns a knee 1.06 times faster than that
+/// knee's 99.9th percentile at the database's pace; 2.3 times before the IK kept the bend
+/// of a straightened knee, and 1.09 before its turn was limited to `KNEE_RATE`). The
+/// default bound (1.0, unlocked) is not met, so the lock stays opt-in.
 #[test]
 fn locked_rotations_plant_the_feet() {
     let bytes = graph_with_rotations();
@@ -587,7 +588,7 @@ fn locked_rotations_plant_the_feet() {
     assert!(mean_on < mean_off && p99_on < p99_off, "{mean_on} {p99_on}");
     assert!(max_on < 0.35, "{max_on}");
     let results = jumping_results(&blob, locked);
-    check_angular_velocity("CMU 131, rotations locked", &blob, &results, 5, Some(1.2));
+    check_angular_velocity("CMU 131, rotations locked", &blob, &results, 5, Some(1.1));
 }
 
 /// The positions' foot lock pulls knees that the completions have straight into a bend;
@@ -988,7 +989,15 @@ fn cmu_mixed_subjects_bvh_and_angular_velocity() {
         (s2.first_frame + 50, s5.first_frame + 60),
         (s5.first_frame + 120, s2.first_frame + 30),
     ];
-    let results = results_between(&blob, &pairs, 121, RestoreOptions::default());
+    let opts = if std::env::var("KDIAG").is_ok() {
+        RestoreOptions {
+            foot_lock_rotations: true,
+            ..Default::default()
+        }
+    } else {
+        RestoreOptions::default()
+    };
+    let results = results_between(&blob, &pairs, 121, opts);
     let across: Vec<&query::Motion> = results
         .iter()
         .filter(|m| {
@@ -1004,6 +1013,21 @@ fn cmu_mixed_subjects_bvh_and_angular_velocity() {
     // Per joint: 1.078 x on `Neck1` at the database's pace (one junction; the residual
     // fading over 10 frames adds to a joint that turns slowly in the data).
     check_angular_velocity("CMU subjects 2 and 5", &blob, &results, 4, Some(1.1));
+    // With the rotations' foot lock too: its IK turns no knee faster than the clip does
+    // plus `KNEE_RATE` (1 rad/s). Without that limit `RightLeg` reached 2.3 times its own
+    // 99.9th percentile here (a touch-down whose lock the leg could only just reach).
+    let locked = RestoreOptions {
+        foot_lock_rotations: true,
+        ..Default::default()
+    };
+    let results = results_between(&blob, &pairs, 121, locked);
+    check_angular_velocity(
+        "CMU subjects 2 and 5, rotations locked",
+        &blob,
+        &results,
+        4,
+        Some(1.1),
+    );
 }
 
 /// Bandai Namco (../shared/data, when present): takes of several performers on one

@@ -58,6 +58,24 @@ pub(crate) struct LockParams {
     pub radius: f32,
     /// Frames per second of the frames.
     pub fps: f32,
+    /// Fastest the IK may change a knee's bend against the animated bend, rad/s; where
+    /// the lock would turn it faster (a touch-down whose lock the leg can only just reach,
+    /// a lift-off held back), the ankle lags the lock for a few frames instead. Infinite
+    /// turns the limit off (then the IK meets every target it can reach).
+    pub knee_rate: f32,
+}
+
+/// Bend of a knee (0 straight) whose bones `l1`, `l2` put hip and ankle `d` apart.
+// Not f32::clamp: its min <= max assertion would pull float formatting into the no_std build.
+#[allow(clippy::manual_clamp)]
+fn bend_of(l1: f32, l2: f32, d: f32) -> f32 {
+    let c = (l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2);
+    core::f32::consts::PI - libm::acosf(c.max(-1.0).min(1.0))
+}
+
+/// Hip-ankle distance of a knee bent by `bend` (the inverse of [`bend_of`]).
+fn reach_of(l1: f32, l2: f32, bend: f32) -> f32 {
+    libm::sqrtf((l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * libm::cosf(bend)).max(0.0))
 }
 
 pub(crate) fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
@@ -497,12 +515,20 @@ pub(crate) fn lock_leg(
     let bend_at =
         |out: &[[f32; 3]], u: usize| leg_at(out, u).and_then(|(h, k, a)| knee_bend(h, k, a));
     let mut carried = (0..frames).find_map(|u| bend_at(out, u));
+    // With a knee rate: the largest change of the bend's correction (IK bend minus
+    // animated bend) from one frame to the next, and the previous frame's correction.
+    let limited = p.knee_rate.is_finite() && p.knee_rate >= 0.0 && p.fps > 0.0;
+    let max_step = p.knee_rate / p.fps;
+    let mut prev_turn = 0.0f32;
     for (u, c) in corr.iter().enumerate().take(last) {
         let own = bend_at(out, u);
         if own.is_some() {
             carried = own;
         }
-        if u == 0 || (c[0] == 0.0 && c[1] == 0.0) {
+        // A frame without correction is left alone, unless a limited bend is still
+        // catching up there.
+        let idle = c[0] == 0.0 && c[1] == 0.0;
+        if u == 0 || (idle && (!limited || prev_turn == 0.0)) {
             continue;
         }
         let Some((h, k, a)) = leg_at(out, u) else {
@@ -511,7 +537,28 @@ pub(crate) fn lock_leg(
         let target = [a[0] + c[0], a[1], a[2] + c[1]];
         // A bent knee keeps its own bend (the plain IK, bit for bit).
         let hint = if own.is_some() { None } else { carried };
-        let (nk, na) = two_bone_ik_bending(h, k, a, target, hint);
+        let (mut nk, mut na) = two_bone_ik_bending(h, k, a, target, hint);
+        if limited {
+            let (l1, l2) = (norm(sub(k, h)), norm(sub(a, k)));
+            let (given, solved) = (norm(sub(a, h)), norm(sub(na, h)));
+            if l1 > 1e-6 && l2 > 1e-6 && solved > 1e-6 {
+                let base = bend_of(l1, l2, given);
+                let turn = bend_of(l1, l2, solved) - base;
+                let kept = turn.max(prev_turn - max_step).min(prev_turn + max_step);
+                if kept != turn {
+                    // The same direction from the hip, at the reach of the kept bend.
+                    let reach = reach_of(l1, l2, base + kept);
+                    let aim = add(h, scale(sub(na, h), reach / solved));
+                    (nk, na) = two_bone_ik_bending(h, k, a, aim, hint);
+                }
+                // Back to rest only once the kept bend is the animated one.
+                prev_turn = if libm::fabsf(kept) < 1e-4 && idle {
+                    0.0
+                } else {
+                    kept
+                };
+            }
+        }
         let moved = sub(na, a);
         if let Some(o) = out.get_mut(at(u, j, knee)) {
             *o = nk;
@@ -643,6 +690,7 @@ mod tests {
             blend: 4,
             radius: 0.3,
             fps: 30.0,
+            knee_rate: f32::INFINITY,
         }
     }
 
@@ -721,6 +769,56 @@ mod tests {
             }
         }
         assert!(bent >= 3, "{bent}");
+    }
+
+    #[test]
+    fn a_knee_rate_bounds_how_fast_the_lock_turns_a_knee() {
+        let frames = 41;
+        let leg = leg_of_four();
+        let below = [false, false, false, true];
+        let orig = sliding(frames);
+        let bend = |o: &[[f32; 3]], t: usize| {
+            let (h, k, a) = (o[t * 4], o[t * 4 + 1], o[t * 4 + 2]);
+            bend_of(dist(h, k), dist(k, a), dist(h, a))
+        };
+        // The largest frame-to-frame change of the lock's bend correction.
+        let fastest = |o: &[[f32; 3]]| {
+            (1..frames)
+                .map(|t| {
+                    let c = |t| bend(o, t) - bend(&orig, t);
+                    libm::fabsf(c(t) - c(t - 1))
+                })
+                .fold(0.0f32, f32::max)
+        };
+        let mut free = orig.clone();
+        let mut scratch = zeroed(frames);
+        lock_leg(&mut free, 4, frames, &leg, &below, &params(), &mut scratch);
+        let p = LockParams {
+            knee_rate: 0.05,
+            ..params()
+        };
+        let mut slow = orig.clone();
+        lock_leg(&mut slow, 4, frames, &leg, &below, &p, &mut scratch);
+        let step = p.knee_rate / p.fps;
+        assert!(
+            fastest(&free) > 2.0 * step,
+            "the test needs a lock that turns the knee"
+        );
+        assert!(fastest(&slow) <= step + 1e-4, "{} > {step}", fastest(&slow));
+        // The ankle still moves towards the lock, bone lengths are kept, the ends and the
+        // frames after the catch-up are the animation's.
+        let ankle_x = |o: &[[f32; 3]], t: usize| o[t * 4 + 2][0];
+        assert!(
+            (ankle_x(&slow, 30) - ankle_x(&free, 30)).abs()
+                < (ankle_x(&orig, 30) - ankle_x(&free, 30)).abs()
+        );
+        for t in 0..frames {
+            let (f, g) = (&slow[t * 4..t * 4 + 4], &orig[t * 4..t * 4 + 4]);
+            assert!((dist(f[0], f[1]) - dist(g[0], g[1])).abs() < 1e-5);
+            assert!((dist(f[1], f[2]) - dist(g[1], g[2])).abs() < 1e-5);
+        }
+        assert_eq!(&slow[..4], &orig[..4]);
+        assert_eq!(&slow[40 * 4..], &orig[40 * 4..]);
     }
 
     #[test]

@@ -11,7 +11,9 @@
 //! 2. The lock of the position restore on those three joints (same options, so the same
 //!    contacts a positions-only caller would see, up to the positions' smoothing), with
 //!    its two-bone IK: the knee bent the way the clip bends it, or where the clip's knee
-//!    is straight (its own bend says nothing) the way the nearest earlier bent frame does.
+//!    is straight (its own bend says nothing) the way the nearest earlier bent frame does,
+//!    and turned at most [`KNEE_RATE`] faster than the clip turns it (where the lock would
+//!    need more, the ankle lags it for a few frames).
 //! 3. Where it moved the ankle, the hip's rotation turns the old thigh onto the new one, the knee's turns the shin likewise, and the ankle's local
 //!    rotation is changed so that the foot keeps its global orientation (toes move rigidly
 //!    with it). Bone lengths are the skeleton's, so only rotations change.
@@ -19,6 +21,11 @@
 use super::quat::{self, Quat};
 use crate::blob::{LegChain, RotationsView, SourceSkeleton, MAX_JOINTS};
 use crate::restore::feet::{dot, lock_leg, sub, LockParams};
+
+/// Fastest the lock's IK may change a knee's bend against the clip's, rad/s (the
+/// positions' lock has no limit). Without it, a touch-down whose lock the leg can only
+/// just reach straightened a knee at 13.8 rad/s where the clip turned it at 4.4.
+pub(crate) const KNEE_RATE: f32 = 1.0;
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [

@@ -410,7 +410,10 @@ impl RotationRestoreJob<'_, '_, '_> {
             let corr = arena.take::<[f32; 3]>(frames)?;
             let first = self.plan.segments().first().map_or(0, |seg| seg.first);
             let set = blob.rest_offset_set(first).unwrap_or(0);
-            let p = self.options.lock_params(blob.fps());
+            let p = crate::restore::feet::LockParams {
+                knee_rate: feet::KNEE_RATE,
+                ..self.options.lock_params(blob.fps())
+            };
             feet::lock_rotations(
                 blob.legs(),
                 rot,
