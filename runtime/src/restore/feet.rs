@@ -31,7 +31,9 @@
 //! 4. **IK.** Hip fixed, the knee is solved analytically in the plane through the hip and
 //!    the ankle target that holds the animated knee's bend direction (where the animated
 //!    knee is nearly straight, that of the nearest earlier bent frame, so a straight knee
-//!    pulled into a bend never folds backwards), both bone lengths kept exactly; a target out of reach gets the leg straightened towards it, and the last 2%
+//!    pulled into a bend never folds backwards; a caller may also cap how fast the IK turns
+//!    a knee against the animation, `LockParams::knee_rate`, which the rotation lock does),
+//!    both bone lengths kept exactly; a target out of reach gets the leg straightened towards it, and the last 2%
 //!    of the reach is soft (the usual soft IK), so a leg pulled straight does not snap. Joints below
 //!    the ankle (its descendants: toes, if any) move rigidly with it.
 //!

@@ -14,7 +14,8 @@
 //!    is straight (its own bend says nothing) the way the nearest earlier bent frame does,
 //!    and turned at most [`KNEE_RATE`] faster than the clip turns it (where the lock would
 //!    need more, the ankle lags it for a few frames).
-//! 3. Where it moved the ankle, the hip's rotation turns the old thigh onto the new one, the knee's turns the shin likewise, and the ankle's local
+//! 3. Where it moved the ankle, the hip's rotation turns the old thigh onto the new one,
+//!    the knee's turns the shin likewise, and the ankle's local
 //!    rotation is changed so that the foot keeps its global orientation (toes move rigidly
 //!    with it). Bone lengths are the skeleton's, so only rotations change.
 
