@@ -12,7 +12,8 @@
 //! them with several restore options, and splits each result's foot skating (the eval's
 //! metric: ankle horizontal speed while within 2.5 cm of its rest height) by where the frame
 //! lies: near a junction, in the start/end fades, or on plain segment frames. Beside it, the
-//! skating the database frames the path plays have on their own ("source").
+//! skating the database frames the path plays have on their own ("source"), and how fast
+//! the knees turn with the lock and without it.
 
 use mograph::eval::metrics::foot_skating;
 use mograph::eval::{prepare, DataSpec, Lcg};
@@ -115,6 +116,7 @@ fn main() -> anyhow::Result<()> {
             let mut jerk_on = vec![0.0f64; j];
             let mut jerk_off = vec![0.0f64; j];
             let (mut straight, mut touched) = (0usize, 0usize);
+            let (mut knee_on, mut knee_off) = (Vec::new(), Vec::new());
             for &(s, e) in &pairs {
                 let pos = &data.test.positions;
                 let (a, b) = (&pos[s * j..(s + 1) * j], &pos[e * j..(e + 1) * j]);
@@ -149,6 +151,8 @@ fn main() -> anyhow::Result<()> {
                     }
                     acc * (fps as f64).powi(3) / (len - 3) as f64
                 };
+                knee_speeds(&g.frames, j, fps, &mut knee_on);
+                knee_speeds(o, j, fps, &mut knee_off);
                 for q in 0..j {
                     jerk_on[q] += jerk(&g.frames, q);
                     jerk_off[q] += jerk(o, q);
@@ -286,6 +290,15 @@ fn main() -> anyhow::Result<()> {
                 touched
             );
             println!(
+                "              knee speed (rad/s) on/off: p99 {:.2}/{:.2} p99.9 {:.2}/{:.2} max {:.2}/{:.2}",
+                quantile(&mut knee_on, 0.99),
+                quantile(&mut knee_off, 0.99),
+                quantile(&mut knee_on, 0.999),
+                quantile(&mut knee_off, 0.999),
+                quantile(&mut knee_on, 1.0),
+                quantile(&mut knee_off, 1.0)
+            );
+            println!(
                 "              by speed <0.2 {:.3}, 0.2-0.5 {:.3}, 0.5-1 {:.3}, >1 m/s {:.3}; above contact height {:.3}",
                 by_speed[0] / n,
                 by_speed[1] / n,
@@ -296,6 +309,32 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Appends the frame-to-frame speed (rad/s) of both knees' hip-knee-ankle angle.
+fn knee_speeds(frames: &[[f32; 3]], j: usize, fps: f32, into: &mut Vec<f32>) {
+    let angle = |p: &[[f32; 3]], h: usize, k: usize, a: usize| {
+        let u: Vec<f32> = (0..3).map(|i| p[h][i] - p[k][i]).collect();
+        let v: Vec<f32> = (0..3).map(|i| p[a][i] - p[k][i]).collect();
+        let dot: f32 = u.iter().zip(&v).map(|(x, y)| x * y).sum();
+        let n =
+            (u.iter().map(|x| x * x).sum::<f32>() * v.iter().map(|x| x * x).sum::<f32>()).sqrt();
+        (dot / n.max(1e-12)).clamp(-1.0, 1.0).acos()
+    };
+    let poses: Vec<&[[f32; 3]]> = frames.chunks_exact(j).collect();
+    for &(h, k, a) in &[(1usize, 2usize, 3usize), (4, 5, 6)] {
+        for w in poses.windows(2) {
+            into.push((angle(w[1], h, k, a) - angle(w[0], h, k, a)).abs() * fps);
+        }
+    }
+}
+
+/// The `q` quantile of `v` (sorted in place; 0 when empty).
+fn quantile(v: &mut [f32], q: f64) -> f32 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v.get(((v.len().max(1) - 1) as f64 * q) as usize)
+        .copied()
+        .unwrap_or(0.0)
 }
 
 /// Skating of held-out mocap by speed bucket (m/s summed / steps).

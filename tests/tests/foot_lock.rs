@@ -1,14 +1,15 @@
 //! Foot locking end to end: the builder stores the leg chains, a corrupt `leg_chains`
 //! section is an error, a blob without one locks nothing, and on real completions the
-//! lock holds planted feet (less foot skating) while the start and end poses stay exact
-//! and bone lengths stay within 1%.
+//! lock holds planted feet (less foot skating) while the start and end poses stay exact,
+//! bone lengths stay within 1% and knees turn not much faster than unlocked.
 
 use mograph::eval::metrics::foot_skating;
 use mograph_runtime::blob::SectionKind;
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::search::PathPlan;
 use mograph_runtime::{Arena, Blob, BlobError};
-use mograph_tests::{dist, exact_completions, graph_without_held_out, held_out_take, knee_flips};
+use mograph_tests::{dist, exact_completions, graph_without_held_out, held_out_take};
+use mograph_tests::{knee_flips, knee_speeds, quantile};
 use mograph_tests::{reassemble, section, section_mut, split};
 
 /// The exact-search completions the tests restore (see [`exact_completions`]).
@@ -142,6 +143,7 @@ fn locked_completions_skate_less_and_keep_the_contract() {
         .collect();
     let (mut skate_on, mut skate_off, mut n) = (0.0, 0.0, 0);
     let (mut flips_on, mut flips_off, mut leg_frames) = (0, 0, 0);
+    let (mut knees_on, mut knees_off) = (Vec::new(), Vec::new());
     for (s, frames) in [(20usize, 150usize), (100, 240), (300, 300)] {
         let e = s + frames;
         if (e + 1) * j > take.len() {
@@ -184,6 +186,8 @@ fn locked_completions_skate_less_and_keep_the_contract() {
             flips_on += knee_flips(&on, j, &legs);
             flips_off += knee_flips(&off, j, &legs);
             leg_frames += frames * legs.len();
+            knee_speeds(&on, j, &legs, fps, &mut knees_on);
+            knee_speeds(&off, j, &legs, fps, &mut knees_off);
             skate_on += foot_skating(&on, j, &feet, &floor, 0.025, fps);
             skate_off += foot_skating(&off, j, &feet, &floor, 0.025, fps);
             n += 1;
@@ -198,4 +202,13 @@ fn locked_completions_skate_less_and_keep_the_contract() {
     assert!(skate_on < skate_off, "{skate_on} vs {skate_off}");
     eprintln!("knee flips in {leg_frames} leg-frames: {flips_on} locked, {flips_off} unlocked");
     assert!(flips_on <= flips_off, "the lock folded a knee backwards");
+    // The IK turns knees faster than the animation where it pulls a foot onto its lock,
+    // but its knee-rate limit keeps the fastest turns near the animation's (without the
+    // limit the 99.9th percentile was 1.5 times the unlocked one: 12.4 against 8.3).
+    let (fast_on, fast_off) = (
+        quantile(&mut knees_on, 0.999),
+        quantile(&mut knees_off, 0.999),
+    );
+    eprintln!("knee speed, 99.9th percentile: {fast_on:.2} rad/s locked, {fast_off:.2} unlocked");
+    assert!(fast_on <= 1.4 * fast_off, "{fast_on} vs {fast_off} rad/s");
 }

@@ -31,9 +31,10 @@
 //! 4. **IK.** Hip fixed, the knee is solved analytically in the plane through the hip and
 //!    the ankle target that holds the animated knee's bend direction (where the animated
 //!    knee is nearly straight, that of the nearest earlier bent frame, so a straight knee
-//!    pulled into a bend never folds backwards; a caller may also cap how fast the IK turns
-//!    a knee against the animation, `LockParams::knee_rate`, which the rotation lock does),
-//!    both bone lengths kept exactly; a target out of reach gets the leg straightened towards it, and the last 2%
+//!    pulled into a bend never folds backwards), both bone lengths kept exactly, and the
+//!    knee turned at most [`KNEE_RATE`] faster than the animation turns it (where the lock
+//!    would need more, at a touch-down the leg can only just reach or a lift-off held
+//!    back, the ankle lags the lock for a few frames and catches up); a target out of reach gets the leg straightened towards it, and the last 2%
 //!    of the reach is soft (the usual soft IK), so a leg pulled straight does not snap. Joints below
 //!    the ankle (its descendants: toes, if any) move rigidly with it.
 //!
@@ -66,6 +67,14 @@ pub(crate) struct LockParams {
     /// turns the limit off (then the IK meets every target it can reach).
     pub knee_rate: f32,
 }
+
+/// Fastest the positions' lock may change a knee's bend against the animated bend, rad/s
+/// ([`LockParams::knee_rate`]). Without a limit the IK turned the knees up to three times
+/// as fast as the animation (99.9th percentile of the knee angle's speed over 10 s
+/// validation completions on Bandai Namco: 5.5 rad/s unlocked, 15.3 locked, 8.0 with this
+/// limit, which also skates less; README, *Foot locking*). The rotation lock uses its
+/// own, tighter limit (`rotations::feet::KNEE_RATE`).
+pub(crate) const KNEE_RATE: f32 = 2.0;
 
 /// Bend of a knee (0 straight) whose bones `l1`, `l2` put hip and ankle `d` apart.
 // Not f32::clamp: its min <= max assertion would pull float formatting into the no_std build.

@@ -105,7 +105,7 @@ impl RestoreOptions {
             blend: self.lock_blend as usize,
             radius: self.lock_radius,
             fps,
-            knee_rate: f32::INFINITY,
+            knee_rate: feet::KNEE_RATE,
         }
     }
 }

@@ -24,7 +24,7 @@ use crate::blob::{LegChain, RotationsView, SourceSkeleton, MAX_JOINTS};
 use crate::restore::feet::{dot, lock_leg, sub, LockParams};
 
 /// Fastest the lock's IK may change a knee's bend against the clip's, rad/s (the
-/// positions' lock has no limit). Without it, a touch-down whose lock the leg can only
+/// positions' lock allows 2, `restore::feet::KNEE_RATE`). Without a limit, a touch-down whose lock the leg can only
 /// just reach straightened a knee at 13.8 rad/s where the clip turned it at 4.4.
 pub(crate) const KNEE_RATE: f32 = 1.0;
 
