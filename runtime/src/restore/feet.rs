@@ -34,9 +34,10 @@
 //!    pulled into a bend never folds backwards), both bone lengths kept exactly, and the
 //!    knee turned at most [`KNEE_RATE`] faster than the animation turns it (where the lock
 //!    would need more, at a touch-down the leg can only just reach or a lift-off held
-//!    back, the ankle lags the lock for a few frames and catches up); a target out of reach gets the leg straightened towards it, and the last 2%
-//!    of the reach is soft (the usual soft IK), so a leg pulled straight does not snap. Joints below
-//!    the ankle (its descendants: toes, if any) move rigidly with it.
+//!    back, the ankle lags the lock for a few frames and catches up); a target out of
+//!    reach gets the leg straightened towards it, and the last 2% of the reach is soft
+//!    (the usual soft IK), so a leg pulled straight does not snap. Joints below the ankle
+//!    (its descendants: toes, if any) move rigidly with it.
 //!
 //! The scratch (one `[f32; 3]` per frame) is the restore's retiming buffer, which is no
 //! longer needed at this point, so foot locking adds nothing to
