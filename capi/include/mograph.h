@@ -192,6 +192,9 @@ typedef struct MographRestoreOptions {
   // knee and ankle rotations follow the lock); 0 (the default) leaves the rotations as
   // restored.
   uint32_t foot_lock_rotations;
+  // Fastest (rad/s) the lock may turn a knee away from its animated bend (default 2;
+  // the rotation lock turns at most 1). INFINITY for no limit; must be above 0.
+  float knee_rate;
 } MographRestoreOptions;
 
 // Caller-side storage that always fits a [`MographBlob`] (checked at compile time).

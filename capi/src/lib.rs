@@ -1012,6 +1012,9 @@ pub struct MographRestoreOptions {
     /// knee and ankle rotations follow the lock); 0 (the default) leaves the rotations as
     /// restored.
     pub foot_lock_rotations: u32,
+    /// Fastest (rad/s) the lock may turn a knee away from its animated bend (default 2;
+    /// the rotation lock turns at most 1). INFINITY for no limit; must be above 0.
+    pub knee_rate: f32,
 }
 
 impl MographRestoreOptions {
@@ -1031,6 +1034,7 @@ impl MographRestoreOptions {
             lock_blend: o.lock_blend as u32,
             lock_radius: o.lock_radius,
             foot_lock_rotations: o.foot_lock_rotations as u32,
+            knee_rate: o.knee_rate,
         }
     }
     fn to_runtime(self) -> Result<RestoreOptions, MographStatus> {
@@ -1059,6 +1063,7 @@ impl MographRestoreOptions {
                 1 => true,
                 _ => return Err(bad),
             },
+            knee_rate: self.knee_rate,
         })
     }
 }

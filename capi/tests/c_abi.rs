@@ -120,7 +120,7 @@ fn flatten(g: &Golden) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e}",
+                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e}",
                     r.blend,
                     r.smooth_sigma,
                     r.smooth_radius,
@@ -129,7 +129,8 @@ fn flatten(g: &Golden) -> String {
                     r.contact_height,
                     r.contact_speed,
                     r.lock_blend,
-                    r.lock_radius
+                    r.lock_radius,
+                    r.knee_rate
                 );
                 s.push_str("start");
                 floats(&mut s, start);
@@ -167,7 +168,7 @@ fn flatten(g: &Golden) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e}",
+                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e}",
                     r.blend,
                     r.smooth_sigma,
                     r.smooth_radius,
@@ -176,7 +177,8 @@ fn flatten(g: &Golden) -> String {
                     r.contact_height,
                     r.contact_speed,
                     r.lock_blend,
-                    r.lock_radius
+                    r.lock_radius,
+                    r.knee_rate
                 );
                 s.push_str("history");
                 floats(&mut s, history);

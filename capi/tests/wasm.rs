@@ -250,6 +250,7 @@ fn restore(
         r.lock_blend as u32,
         f(r.lock_radius),
         0, // foot_lock_rotations: golden queries restore positions only
+        f(r.knee_rate),
     ]);
     let n = frames as usize * joints * 3;
     let out = w.alloc(n * 4);

@@ -267,6 +267,7 @@ pub struct RestoreSpec {
     sigma: F,
     radius: N,
     transition: N,
+    knee_rate: F,
     default: bool,
     lock_rotations: bool,
 }
@@ -290,6 +291,7 @@ impl RestoreSpec {
                 _ => Transition::Blend,
             },
             foot_lock_rotations: self.lock_rotations,
+            knee_rate: self.knee_rate.get(),
             ..RestoreOptions::default()
         }
     }

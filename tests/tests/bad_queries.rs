@@ -262,4 +262,34 @@ fn bad_prediction_and_search_and_restore_queries() {
     }
     .run(&mut Arena::new(&mut a));
     assert!(matches!(r, Err(Error::BadOption { .. })));
+
+    // The knee-rate limit must be above 0; infinity (no limit) is allowed.
+    plan.segments[0] = Segment { first: 5, last: 40 };
+    plan.count = 1;
+    let restore_with = |knee_rate: f32, out: &mut [[f32; 3]], a: &mut [u8]| {
+        RestoreJob {
+            blob: &blob,
+            plan: &plan,
+            start: pose,
+            end: None,
+            options: RestoreOptions {
+                knee_rate,
+                ..RestoreOptions::default()
+            },
+            out,
+        }
+        .run(&mut Arena::new(a))
+    };
+    let mut big_arena = vec![0u8; 1 << 22];
+    for bad in [0.0, -1.0, f32::NAN, f32::NEG_INFINITY] {
+        let r = restore_with(bad, &mut out, &mut big_arena);
+        assert!(
+            matches!(r, Err(Error::BadOption { .. })),
+            "knee rate {bad}: {r:?}"
+        );
+    }
+    for good in [0.5, 2.0, f32::INFINITY] {
+        let r = restore_with(good, &mut out, &mut big_arena);
+        assert!(r.is_ok(), "knee rate {good}: {r:?}");
+    }
 }

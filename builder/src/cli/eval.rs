@@ -104,6 +104,10 @@ pub struct EvalArgs {
     /// Completion and prediction: foot-lock radius (m; default the runtime's).
     #[arg(long)]
     pub lock_radius: Option<f32>,
+    /// Completion and prediction: fastest the foot lock may turn a knee away from its
+    /// animated bend (rad/s, `inf` for no limit; default the runtime's).
+    #[arg(long)]
+    pub knee_rate: Option<f32>,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
@@ -123,6 +127,7 @@ impl EvalArgs {
             contact_speed: self.contact_speed.unwrap_or(d.contact_speed),
             lock_blend: self.lock_blend.unwrap_or(d.lock_blend),
             lock_radius: self.lock_radius.unwrap_or(d.lock_radius),
+            knee_rate: self.knee_rate.unwrap_or(d.knee_rate),
             ..d
         }
     }

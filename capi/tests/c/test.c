@@ -194,6 +194,7 @@ static void run_completion(const MographBlob *blob, size_t pose_len) {
   r.contact_speed = read_f();
   r.lock_blend = (uint32_t)read_u();
   r.lock_radius = read_f();
+  r.knee_rate = read_f();
   r.foot_lock_rotations = 0; /* golden queries restore positions only */
   expect_word("start");
   float *start = read_floats(pose_len);
@@ -262,6 +263,7 @@ static void run_prediction(const MographBlob *blob, size_t pose_len) {
   r.contact_speed = read_f();
   r.lock_blend = (uint32_t)read_u();
   r.lock_radius = read_f();
+  r.knee_rate = read_f();
   r.foot_lock_rotations = 0; /* golden queries restore positions only */
   expect_word("history");
   size_t history_len = observed * pose_len;

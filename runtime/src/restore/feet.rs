@@ -69,12 +69,13 @@ pub(crate) struct LockParams {
     pub knee_rate: f32,
 }
 
-/// Fastest the positions' lock may change a knee's bend against the animated bend, rad/s
-/// ([`LockParams::knee_rate`]). Without a limit the IK turned the knees up to three times
-/// as fast as the animation (99.9th percentile of the knee angle's speed over 10 s
-/// validation completions on Bandai Namco: 5.5 rad/s unlocked, 15.3 locked, 8.0 with this
-/// limit, which also skates less; README, *Foot locking*). The rotation lock uses its
-/// own, tighter limit (`rotations::feet::KNEE_RATE`).
+/// Default of [`RestoreOptions::knee_rate`](super::RestoreOptions::knee_rate): fastest the
+/// positions' lock may change a knee's bend against the animated bend, rad/s. Without a
+/// limit the IK turned the knees up to three times as fast as the animation (99.9th
+/// percentile of the knee angle's speed over 10 s validation completions on Bandai Namco:
+/// 5.5 rad/s unlocked, 15.3 locked, 8.0 with this limit, which also skates less; README,
+/// *Foot locking*). The rotation lock caps it at its own, tighter limit
+/// (`rotations::feet::KNEE_RATE`).
 pub(crate) const KNEE_RATE: f32 = 2.0;
 
 /// Bend of a knee (0 straight) whose bones `l1`, `l2` put hip and ankle `d` apart.

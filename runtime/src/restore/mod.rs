@@ -78,6 +78,11 @@ pub struct RestoreOptions {
     /// so a character playing them plants its feet. Off by default: the IK turns knees
     /// faster than the data does near some jumps (README, *Foot locking*).
     pub foot_lock_rotations: bool,
+    /// Fastest (rad/s) the lock's IK may turn a knee away from its animated bend; where it
+    /// would turn faster, the ankle lags the lock for a few frames instead. Default 2; the
+    /// rotation lock turns at most 1 rad/s (the smaller of the two is used). Infinite
+    /// turns the limit off; must be above 0.
+    pub knee_rate: f32,
 }
 
 impl Default for RestoreOptions {
@@ -93,6 +98,7 @@ impl Default for RestoreOptions {
             lock_blend: 10,
             lock_radius: 0.2,
             foot_lock_rotations: false,
+            knee_rate: feet::KNEE_RATE,
         }
     }
 }
@@ -105,7 +111,7 @@ impl RestoreOptions {
             blend: self.lock_blend as usize,
             radius: self.lock_radius,
             fps,
-            knee_rate: feet::KNEE_RATE,
+            knee_rate: self.knee_rate,
         }
     }
 }
@@ -205,6 +211,12 @@ impl RestoreJob<'_, '_, '_> {
         if !(nonneg(o.contact_height) && nonneg(o.contact_speed) && nonneg(o.lock_radius)) {
             return Err(Error::BadOption {
                 what: "contact height, contact speed and lock radius finite and >= 0",
+            });
+        }
+        // +infinity (no limit) passes.
+        if o.knee_rate.is_nan() || o.knee_rate <= 0.0 {
+            return Err(Error::BadOption {
+                what: "knee rate above 0 (infinite for no limit)",
             });
         }
         if self.options.transition == Transition::Network && self.blob.transition_net().is_none() {

@@ -23,10 +23,10 @@ use super::quat::{self, Quat};
 use crate::blob::{LegChain, RotationsView, SourceSkeleton, MAX_JOINTS};
 use crate::restore::feet::{dot, lock_leg, sub, LockParams};
 
-/// Fastest the lock's IK may change a knee's bend against the clip's, rad/s (the
-/// positions' lock allows 2, `restore::feet::KNEE_RATE`). Without a limit, a touch-down
-/// whose lock the leg can only just reach straightened a knee at 13.8 rad/s where the clip
-/// turned it at 4.4.
+/// Fastest the lock's IK may change a knee's bend against the clip's, rad/s: the rotation
+/// lock's cap on [`RestoreOptions::knee_rate`](crate::restore::RestoreOptions::knee_rate)
+/// (default 2). Without a limit, a touch-down whose lock the leg can only just reach
+/// straightened a knee at 13.8 rad/s where the clip turned it at 4.4.
 pub(crate) const KNEE_RATE: f32 = 1.0;
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {

@@ -411,7 +411,7 @@ impl RotationRestoreJob<'_, '_, '_> {
             let first = self.plan.segments().first().map_or(0, |seg| seg.first);
             let set = blob.rest_offset_set(first).unwrap_or(0);
             let p = crate::restore::feet::LockParams {
-                knee_rate: feet::KNEE_RATE,
+                knee_rate: self.options.knee_rate.min(feet::KNEE_RATE),
                 ..self.options.lock_params(blob.fps())
             };
             feet::lock_rotations(

@@ -188,6 +188,13 @@ pub struct RestoreOpts {
     pub contact_speed: f32,
     pub lock_blend: u16,
     pub lock_radius: f32,
+    /// Knee-rate limit of the lock, rad/s (absent in older golden files: the default).
+    #[serde(default = "default_knee_rate")]
+    pub knee_rate: f32,
+}
+
+fn default_knee_rate() -> f32 {
+    RestoreOptions::default().knee_rate
 }
 
 /// [`Transition`], by name.
@@ -237,6 +244,7 @@ impl From<RestoreOpts> for RestoreOptions {
             // Golden queries restore positions only (rotations are compared by the
             // firmware's rotation build), so the rotations' lock keeps its default.
             foot_lock_rotations: RestoreOptions::default().foot_lock_rotations,
+            knee_rate: o.knee_rate,
         }
     }
 }
@@ -479,6 +487,7 @@ pub const RESTORE_OPTS: RestoreOpts = RestoreOpts {
     contact_speed: 0.5,
     lock_blend: 10,
     lock_radius: 0.2,
+    knee_rate: 2.0,
 };
 
 /// Global frame `offset` frames into sequence `seq` (clamped to the take).
