@@ -15,7 +15,7 @@
 //! skating the database frames the path plays have on their own ("source"), and how fast
 //! the knees turn with the lock and without it.
 
-use mograph::eval::metrics::foot_skating;
+use mograph::eval::metrics::{foot_skating, knee_speeds, quantile, CANONICAL_LEGS};
 use mograph::eval::{prepare, DataSpec, Lcg};
 use mograph::query;
 use mograph_runtime::restore::RestoreOptions;
@@ -151,8 +151,8 @@ fn main() -> anyhow::Result<()> {
                     }
                     acc * (fps as f64).powi(3) / (len - 3) as f64
                 };
-                knee_speeds(&g.frames, j, fps, &mut knee_on);
-                knee_speeds(o, j, fps, &mut knee_off);
+                knee_speeds(&g.frames, j, &CANONICAL_LEGS, fps, &mut knee_on);
+                knee_speeds(o, j, &CANONICAL_LEGS, fps, &mut knee_off);
                 for q in 0..j {
                     jerk_on[q] += jerk(&g.frames, q);
                     jerk_off[q] += jerk(o, q);
@@ -309,32 +309,6 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
-}
-
-/// Appends the frame-to-frame speed (rad/s) of both knees' hip-knee-ankle angle.
-fn knee_speeds(frames: &[[f32; 3]], j: usize, fps: f32, into: &mut Vec<f32>) {
-    let angle = |p: &[[f32; 3]], h: usize, k: usize, a: usize| {
-        let u: Vec<f32> = (0..3).map(|i| p[h][i] - p[k][i]).collect();
-        let v: Vec<f32> = (0..3).map(|i| p[a][i] - p[k][i]).collect();
-        let dot: f32 = u.iter().zip(&v).map(|(x, y)| x * y).sum();
-        let n =
-            (u.iter().map(|x| x * x).sum::<f32>() * v.iter().map(|x| x * x).sum::<f32>()).sqrt();
-        (dot / n.max(1e-12)).clamp(-1.0, 1.0).acos()
-    };
-    let poses: Vec<&[[f32; 3]]> = frames.chunks_exact(j).collect();
-    for &(h, k, a) in &[(1usize, 2usize, 3usize), (4, 5, 6)] {
-        for w in poses.windows(2) {
-            into.push((angle(w[1], h, k, a) - angle(w[0], h, k, a)).abs() * fps);
-        }
-    }
-}
-
-/// The `q` quantile of `v` (sorted in place; 0 when empty).
-fn quantile(v: &mut [f32], q: f64) -> f32 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v.get(((v.len().max(1) - 1) as f64 * q) as usize)
-        .copied()
-        .unwrap_or(0.0)
 }
 
 /// Skating of held-out mocap by speed bucket (m/s summed / steps).

@@ -98,36 +98,7 @@ pub fn knee_flips(out: &[[f32; 3]], j: usize, legs: &[(usize, usize, usize)]) ->
     flips
 }
 
-/// Appends the speed (rad/s) of every knee's hip-knee-ankle angle from each frame to the
-/// next (`out` frame-major, `j` joints a frame, `fps` frames a second).
-pub fn knee_speeds(
-    out: &[[f32; 3]],
-    j: usize,
-    legs: &[(usize, usize, usize)],
-    fps: f32,
-    into: &mut Vec<f32>,
-) {
-    let angle = |f: usize, (h, k, a): (usize, usize, usize)| {
-        let (hip, knee, ankle) = (out[f * j + h], out[f * j + k], out[f * j + a]);
-        let u: Vec<f32> = (0..3).map(|i| hip[i] - knee[i]).collect();
-        let v: Vec<f32> = (0..3).map(|i| ankle[i] - knee[i]).collect();
-        let dot = |x: &[f32], y: &[f32]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f32>();
-        let c = dot(&u, &v) / (dot(&u, &u) * dot(&v, &v)).sqrt();
-        c.clamp(-1.0, 1.0).acos()
-    };
-    let frames = out.len() / j;
-    for &leg in legs {
-        for f in 1..frames {
-            into.push((angle(f, leg) - angle(f - 1, leg)).abs() * fps);
-        }
-    }
-}
-
-/// The `q` quantile (0..=1) of `v`, sorted in place.
-pub fn quantile(v: &mut [f32], q: f64) -> f32 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[((v.len() - 1) as f64 * q) as usize]
-}
+pub use mograph::eval::metrics::{knee_speeds, quantile};
 
 /// Distance between two points.
 pub fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {

@@ -5,7 +5,8 @@
 //! transition network alone (stretched in time to the gap).
 
 use super::metrics::{
-    acceleration_at, foot_skating, frame_stats, l2p, lerp_motion, mean_jerk, mpjpe, npss, resample,
+    acceleration_at, foot_skating, frame_stats, knee_speeds, l2p, lerp_motion, mean_jerk, mpjpe,
+    npss, quantile, resample, CANONICAL_LEGS,
 };
 use super::{cell, spread, window_starts, EvalData, Lcg, Report};
 use crate::query;
@@ -45,6 +46,8 @@ const LEFT_HIP: usize = 4;
 const RIGHT_HIP: usize = 1;
 /// Canonical ankles (RightFoot, LeftFoot).
 const FEET: [usize; 2] = [3, 6];
+/// The knee-speed column's quantile: the foot lock's rare snaps, not the typical knee.
+const KNEE_QUANTILE: f64 = 0.999;
 
 /// The network alone from `a` to `b` over `frames` frames (both ends included): its window's
 /// context is `a` and `b` held (or the given frames before `a`), its `missing` frames are
@@ -237,8 +240,10 @@ pub fn evaluate(
         h.sort_by(|a, b| a.total_cmp(b));
         floor[i] = h[h.len() / 20];
     }
-    // Held-out mocap reference: mean jerk, acceleration and foot skating over every take.
+    // Held-out mocap reference: mean jerk, acceleration, foot skating and knee speeds over
+    // every take.
     let (mut mj, mut ma, mut mfs, mut mt) = (0.0, 0.0, 0.0, 0usize);
+    let mut mocap_knees = Vec::new();
     for t in 0..data.test.sequences.len() {
         let take = data.test.take(t);
         let nf = take.len() / j;
@@ -247,6 +252,7 @@ pub fn evaluate(
         }
         mj += mean_jerk(take, j, fps) * nf as f64;
         mfs += foot_skating(take, j, &FEET, &floor, p.foot_height, fps) * nf as f64;
+        knee_speeds(take, j, &CANONICAL_LEGS, fps, &mut mocap_knees);
         let acc: f64 = (1..nf - 1)
             .filter_map(|k| acceleration_at(take, j, k, fps))
             .sum();
@@ -258,8 +264,10 @@ pub fn evaluate(
     report.set("mocap", &["jerk"], mocap_jerk);
     report.set("mocap", &["foot_skating"], mocap_skate);
     report.set("mocap", &["acceleration"], mocap_acc);
+    let mocap_knee = quantile(&mut mocap_knees, KNEE_QUANTILE) as f64;
+    report.set("mocap", &["knee_speed_p999"], mocap_knee);
 
-    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m):\n\n| length | pairs | method | scored (= graph found) | foot skating | jerk | jerk / mocap | discontinuity | start error | end error |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
+    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m, knee p99.9 = 99.9th percentile of the knee angle's speed rad/s):\n\n| length | pairs | method | scored (= graph found) | foot skating | jerk | jerk / mocap | discontinuity | start error | end error | knee p99.9 |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     let mut rng = Lcg(11);
     let long_opts = CompletionOptions {
         max_jumps: p.long_jumps,
@@ -285,7 +293,8 @@ pub fn evaluate(
             })
             .collect();
         let bar = crate::progress::bar(pairs.len() as u64, &format!("long completion {sec} s"));
-        type LongRow = Option<[[f64; 5]; 3]>;
+        // Per method: the scores and the knee speeds.
+        type LongRow = Option<([[f64; 5]; 3], [Vec<f32>; 3])>;
         let rows: Vec<anyhow::Result<LongRow>> = pairs
             .par_iter()
             .map(|&(s, e)| {
@@ -295,6 +304,11 @@ pub fn evaluate(
                 bar.inc(1);
                 let Some(g) = found.first() else {
                     return Ok(None);
+                };
+                let knees = |m: &[[f32; 3]]| {
+                    let mut v = Vec::new();
+                    knee_speeds(m, j, &CANONICAL_LEGS, fps, &mut v);
+                    v
                 };
                 let score = |m: &[[f32; 3]], junctions: &[usize]| {
                     let disc: Vec<f64> = junctions
@@ -324,21 +338,22 @@ pub fn evaluate(
                     );
                 }
                 let gs = score(&g.frames, &junctions);
-                let ls = score(&lerp_motion(a, b, len), &[]);
-                let ts = match &net {
+                let lerp = lerp_motion(a, b, len);
+                let ls = score(&lerp, &[]);
+                let (ts, tk) = match &net {
                     Some(net) => {
                         let mut arena = vec![0u8; net.arena_bytes()];
                         let m = net_motion(net, a, b, j, len, &mut arena)?;
-                        score(&m, &[])
+                        (score(&m, &[]), knees(&m))
                     }
-                    None => [f64::NAN; 5],
+                    None => ([f64::NAN; 5], Vec::new()),
                 };
-                Ok(Some([gs, ls, ts]))
+                Ok(Some(([gs, ls, ts], [knees(&g.frames), knees(&lerp), tk])))
             })
             .collect();
         bar.finish_and_clear();
         let rows: Vec<LongRow> = rows.into_iter().collect::<anyhow::Result<_>>()?;
-        let ok: Vec<&[[f64; 5]; 3]> = rows.iter().flatten().collect();
+        let ok: Vec<&[[f64; 5]; 3]> = rows.iter().flatten().map(|r| &r.0).collect();
         let key = format!("{sec}s");
         let mode = if natural { "natural" } else { "random" };
         for m in 0..3 {
@@ -368,6 +383,13 @@ pub fn evaluate(
                 report.set(methods[m], &[&key, name], mean(c));
             }
             report.set(methods[m], &[&key, "jerk_vs_mocap"], mean(1) / mocap_jerk);
+            let mut knees: Vec<f32> = rows
+                .iter()
+                .flatten()
+                .flat_map(|r| r.1[m].iter().copied())
+                .collect();
+            let knee = quantile(&mut knees, KNEE_QUANTILE) as f64;
+            report.set(methods[m], &[&key, "knee_speed_p999"], knee);
             let found = if m == 0 { ok.len() } else { pairs.len() };
             report.set(
                 methods[m],
@@ -375,7 +397,7 @@ pub fn evaluate(
                 found as f64 / pairs.len() as f64,
             );
             md += &format!(
-                "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} | {} |\n",
+                "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {} |\n",
                 pairs.len(),
                 labels[m],
                 ok.len(),
@@ -385,20 +407,22 @@ pub fn evaluate(
                 cell(mean(1) / mocap_jerk, 2),
                 cell(mean(2), 1),
                 cell(mean(3), 3),
-                cell(mean(4), 3)
+                cell(mean(4), 3),
+                cell(knee, 1)
             );
         }
         if net.is_none() {
             md += &format!(
-                "| {sec} s | | transition network alone | no network given | | | | | | |\n"
+                "| {sec} s | | transition network alone | no network given | | | | | | | |\n"
             );
         }
     }
     md += &format!(
-        "\nBaselines are scored on the pairs the graph found. Held-out mocap reference: foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s². Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}.\n",
+        "\nBaselines are scored on the pairs the graph found. Held-out mocap reference: foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s², knee p99.9 {:.1} rad/s. Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}.\n",
         mocap_skate,
         mocap_jerk,
         mocap_acc,
+        mocap_knee,
         p.foot_height,
         p.long_jumps,
         if p.restore.foot_lock { "on" } else { "off" }

@@ -207,6 +207,41 @@ pub fn foot_skating(
     sum / ((n - 1) * feet.len()) as f64
 }
 
+/// Canonical legs as (hip, knee, ankle): right, then left.
+pub const CANONICAL_LEGS: [(usize, usize, usize); 2] = [(1, 2, 3), (4, 5, 6)];
+
+/// Appends the speed (rad/s) of every leg's knee angle (between thigh and shin; `legs` as
+/// (hip, knee, ankle) joints) from each frame to the next. The foot lock's cost: a lock
+/// that meets its target by snapping a knee shows here, not in the foot skating.
+pub fn knee_speeds(
+    frames: &[[f32; 3]],
+    joints: usize,
+    legs: &[(usize, usize, usize)],
+    fps: f32,
+    into: &mut Vec<f32>,
+) {
+    let angle = |p: &[[f32; 3]], (h, k, a): (usize, usize, usize)| {
+        let u = [p[h][0] - p[k][0], p[h][1] - p[k][1], p[h][2] - p[k][2]];
+        let v = [p[a][0] - p[k][0], p[a][1] - p[k][1], p[a][2] - p[k][2]];
+        let dot = |x: [f32; 3], y: [f32; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+        let n = (dot(u, u) * dot(v, v)).sqrt();
+        (dot(u, v) / n.max(1e-12)).clamp(-1.0, 1.0).acos()
+    };
+    let poses: Vec<&[[f32; 3]]> = frames.chunks_exact(joints.max(1)).collect();
+    for &leg in legs {
+        for w in poses.windows(2) {
+            into.push((angle(w[1], leg) - angle(w[0], leg)).abs() * fps);
+        }
+    }
+}
+
+/// The `q` quantile (0..=1, nearest rank below) of `v`, sorted in place; NaN when empty.
+pub fn quantile(v: &mut [f32], q: f64) -> f32 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let i = (v.len().saturating_sub(1) as f64 * q.clamp(0.0, 1.0)) as usize;
+    v.get(i).copied().unwrap_or(f32::NAN)
+}
+
 /// Mean jerk magnitude (m/s^3): the third finite difference of every joint, times fps^3,
 /// averaged over joints and frames (0 with fewer than 4 frames).
 pub fn mean_jerk(frames: &[[f32; 3]], joints: usize, fps: f32) -> f64 {
@@ -384,6 +419,30 @@ mod tests {
         // Hand case, 2 frames: truth (1, 1): power [4, 0] -> cdf [1, 1]; pred (1, -1):
         // power [0, 4] -> cdf [0, 1]; EMD = 1.
         assert!(close(npss(&[1.0, -1.0], &[1.0, 1.0], 1), 1.0));
+    }
+
+    #[test]
+    fn knee_speed_is_the_knee_angle_change_per_second() {
+        // Hip above the knee; the ankle swings from straight below (angle pi) to straight
+        // ahead (pi / 2) in one frame at 10 fps: pi / 2 * 10 rad/s; then it stays.
+        let leg = |ankle: [f32; 3]| [[0.0, 1.0, 0.0], [0.0, 0.5, 0.0], ankle];
+        let frames: Vec<[f32; 3]> = [
+            leg([0.0, 0.0, 0.0]),
+            leg([0.0, 0.5, 0.5]),
+            leg([0.0, 0.5, 0.5]),
+        ]
+        .concat();
+        let mut v = Vec::new();
+        knee_speeds(&frames, 3, &[(0, 1, 2)], 10.0, &mut v);
+        assert_eq!(v.len(), 2);
+        let quarter_turn = std::f32::consts::FRAC_PI_2 * 10.0;
+        assert!((v[0] - quarter_turn).abs() < 1e-4, "{v:?}");
+        assert!(v[1].abs() < 1e-4, "{v:?}");
+        assert_eq!(quantile(&mut v, 1.0), v[1].max(v[0]));
+        let mut five = [5.0, 1.0, 4.0, 2.0, 3.0];
+        assert_eq!(quantile(&mut five, 0.5), 3.0);
+        assert_eq!(quantile(&mut five, 0.0), 1.0);
+        assert!(quantile(&mut [], 0.5).is_nan());
     }
 
     #[test]
