@@ -172,4 +172,42 @@ fn rotations_through_the_c_abi() {
             assert!(locked.iter().all(|v| v.is_finite()));
         }
     }
+
+    // The lock's knee-rate limit: 2 rad/s by default, above 0 or infinite.
+    unsafe { mograph_restore_options_default(&mut options) };
+    assert_eq!(options.knee_rate, 2.0);
+    options.foot_lock_rotations = 1;
+    for (rate, want) in [
+        (0.0, MographStatus::BadOption),
+        (-1.0, MographStatus::BadOption),
+        (f32::NAN, MographStatus::BadOption),
+        (0.5, MographStatus::Ok),
+        (f32::INFINITY, MographStatus::Ok),
+    ] {
+        options.knee_rate = rate;
+        let mut locked = vec![0f32; rot.len()];
+        let st = unsafe {
+            mograph_restore_rotations(
+                h,
+                &path,
+                start.as_ptr(),
+                end.as_ptr(),
+                3 * j,
+                std::ptr::null(),
+                std::ptr::null(),
+                0,
+                &options,
+                arena.as_mut_ptr(),
+                arena.len(),
+                locked.as_mut_ptr(),
+                locked.len(),
+                tr.as_mut_ptr(),
+                tr.len(),
+            )
+        };
+        assert_eq!(st, want, "knee_rate = {rate}");
+        if st == MographStatus::Ok {
+            assert!(locked.iter().all(|v| v.is_finite()));
+        }
+    }
 }

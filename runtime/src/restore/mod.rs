@@ -104,6 +104,34 @@ impl Default for RestoreOptions {
 }
 
 impl RestoreOptions {
+    /// Checks the options against `blob` (both restore jobs take the same options).
+    pub(crate) fn check(&self, blob: &Blob) -> Result<(), Error> {
+        if !(self.smooth_sigma.is_finite() && self.smooth_sigma >= 0.0) || self.smooth_radius > 16 {
+            return Err(Error::BadOption {
+                what: "smoothing sigma >= 0, radius <= 16",
+            });
+        }
+        let nonneg = |v: f32| v.is_finite() && v >= 0.0;
+        if !(nonneg(self.contact_height) && nonneg(self.contact_speed) && nonneg(self.lock_radius))
+        {
+            return Err(Error::BadOption {
+                what: "contact height, contact speed and lock radius finite and >= 0",
+            });
+        }
+        // +infinity (no limit) passes.
+        if self.knee_rate.is_nan() || self.knee_rate <= 0.0 {
+            return Err(Error::BadOption {
+                what: "knee rate above 0 (infinite for no limit)",
+            });
+        }
+        if self.transition == Transition::Network && blob.transition_net().is_none() {
+            return Err(Error::BadOption {
+                what: "transition network asked for, but the blob has none",
+            });
+        }
+        Ok(())
+    }
+
     pub(crate) fn lock_params(&self, fps: f32) -> feet::LockParams {
         feet::LockParams {
             height: self.contact_height,
@@ -199,31 +227,7 @@ impl RestoreJob<'_, '_, '_> {
                 });
             }
         }
-        if !(self.options.smooth_sigma.is_finite() && self.options.smooth_sigma >= 0.0)
-            || self.options.smooth_radius > 16
-        {
-            return Err(Error::BadOption {
-                what: "smoothing sigma >= 0, radius <= 16",
-            });
-        }
-        let o = &self.options;
-        let nonneg = |v: f32| v.is_finite() && v >= 0.0;
-        if !(nonneg(o.contact_height) && nonneg(o.contact_speed) && nonneg(o.lock_radius)) {
-            return Err(Error::BadOption {
-                what: "contact height, contact speed and lock radius finite and >= 0",
-            });
-        }
-        // +infinity (no limit) passes.
-        if o.knee_rate.is_nan() || o.knee_rate <= 0.0 {
-            return Err(Error::BadOption {
-                what: "knee rate above 0 (infinite for no limit)",
-            });
-        }
-        if self.options.transition == Transition::Network && self.blob.transition_net().is_none() {
-            return Err(Error::BadOption {
-                what: "transition network asked for, but the blob has none",
-            });
-        }
+        self.options.check(self.blob)?;
         Ok(())
     }
 

@@ -157,7 +157,7 @@ impl RotationRestoreJob<'_, '_, '_> {
                 });
             }
         }
-        Ok(())
+        self.options.check(self.blob)
     }
 
     /// Arena bytes a rotation restore of a path of `natural` frames into `frames` frames
