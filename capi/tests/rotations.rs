@@ -141,12 +141,9 @@ fn rotations_through_the_c_abi() {
     };
     assert_eq!(st, MographStatus::BadLength);
 
-    // The rotations' foot lock: 1 runs it, anything but 0 or 1 is refused.
-    let mut options: MographRestoreOptions = unsafe { std::mem::zeroed() };
-    unsafe { mograph_restore_options_default(&mut options) };
-    assert_eq!(options.foot_lock_rotations, 0, "off by default");
-    for (flag, want) in [(1, MographStatus::Ok), (2, MographStatus::BadOption)] {
-        options.foot_lock_rotations = flag;
+    // A locked rotation restore with `options`: its status, and every value finite when
+    // it ran.
+    let mut locked_restore = |options: &MographRestoreOptions| {
         let mut locked = vec![0f32; rot.len()];
         let st = unsafe {
             mograph_restore_rotations(
@@ -158,7 +155,7 @@ fn rotations_through_the_c_abi() {
                 std::ptr::null(),
                 std::ptr::null(),
                 0,
-                &options,
+                options,
                 arena.as_mut_ptr(),
                 arena.len(),
                 locked.as_mut_ptr(),
@@ -167,10 +164,23 @@ fn rotations_through_the_c_abi() {
                 tr.len(),
             )
         };
-        assert_eq!(st, want, "foot_lock_rotations = {flag}");
         if st == MographStatus::Ok {
             assert!(locked.iter().all(|v| v.is_finite()));
         }
+        st
+    };
+
+    // The rotations' foot lock: 1 runs it, anything but 0 or 1 is refused.
+    let mut options: MographRestoreOptions = unsafe { std::mem::zeroed() };
+    unsafe { mograph_restore_options_default(&mut options) };
+    assert_eq!(options.foot_lock_rotations, 0, "off by default");
+    for (flag, want) in [(1, MographStatus::Ok), (2, MographStatus::BadOption)] {
+        options.foot_lock_rotations = flag;
+        assert_eq!(
+            locked_restore(&options),
+            want,
+            "foot_lock_rotations = {flag}"
+        );
     }
 
     // The lock's knee-rate limit: 2 rad/s by default, above 0 or infinite.
@@ -185,29 +195,6 @@ fn rotations_through_the_c_abi() {
         (f32::INFINITY, MographStatus::Ok),
     ] {
         options.knee_rate = rate;
-        let mut locked = vec![0f32; rot.len()];
-        let st = unsafe {
-            mograph_restore_rotations(
-                h,
-                &path,
-                start.as_ptr(),
-                end.as_ptr(),
-                3 * j,
-                std::ptr::null(),
-                std::ptr::null(),
-                0,
-                &options,
-                arena.as_mut_ptr(),
-                arena.len(),
-                locked.as_mut_ptr(),
-                locked.len(),
-                tr.as_mut_ptr(),
-                tr.len(),
-            )
-        };
-        assert_eq!(st, want, "knee_rate = {rate}");
-        if st == MographStatus::Ok {
-            assert!(locked.iter().all(|v| v.is_finite()));
-        }
+        assert_eq!(locked_restore(&options), want, "knee_rate = {rate}");
     }
 }
