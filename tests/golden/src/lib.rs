@@ -188,13 +188,7 @@ pub struct RestoreOpts {
     pub contact_speed: f32,
     pub lock_blend: u16,
     pub lock_radius: f32,
-    /// Knee-rate limit of the lock, rad/s (absent in older golden files: the default).
-    #[serde(default = "default_knee_rate")]
     pub knee_rate: f32,
-}
-
-fn default_knee_rate() -> f32 {
-    RestoreOptions::default().knee_rate
 }
 
 /// [`Transition`], by name.
