@@ -313,3 +313,128 @@ fn a_failing_build_leaves_the_existing_output_alone() {
         .collect();
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
+
+#[test]
+fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
+    let f = Files::new();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/cmu");
+    let g = f.p("cmu.mgb");
+    let build = mograph(&[
+        "build",
+        &data.display().to_string(),
+        "--fps",
+        "15",
+        "--clusters",
+        "8",
+        "--code-bits",
+        "16",
+        "--out",
+        &g,
+    ]);
+    assert!(build.status.success(), "{build:?}");
+    let take = data.join("05_06.bvh").display().to_string();
+    let (from, to) = (format!("{take}@10"), format!("{take}@100"));
+    let out = f.p("res.csv");
+    let complete = |extra: &[&str]| -> Output {
+        let _ = std::fs::remove_file(&out);
+        let mut args = vec![
+            "complete",
+            "--graph",
+            &g,
+            "--from",
+            &from,
+            "--to",
+            &to,
+            "--seconds",
+            "5",
+            "-k",
+            "1",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        mograph(&args)
+    };
+    assert!(complete(&[]).status.success());
+    let plain = std::fs::read(&out).unwrap();
+    // Every lock flag changes this completion's feet (a path with no jump, so the
+    // transition is not tried), so each one reaches the restore.
+    for flag in [
+        &["--no-foot-lock"][..],
+        &["--contact-height", "0"],
+        &["--contact-speed", "0.05"],
+        &["--lock-blend", "2"],
+        &["--lock-radius", "0"],
+        &["--knee-rate", "0.01"],
+    ] {
+        let run = complete(flag);
+        assert!(run.status.success(), "{flag:?}: {run:?}");
+        let changed = std::fs::read(&out).unwrap() != plain;
+        assert!(changed, "{flag:?} changed nothing");
+    }
+    // `inf` is no knee limit, a valid value.
+    assert!(complete(&["--knee-rate", "inf"]).status.success());
+    std::fs::remove_file(&out).unwrap();
+    // Values the runtime refuses: one clear line, nothing written. Negative values are
+    // taken as values (not as unknown flags), so the message names the option.
+    for bad in [
+        &["--knee-rate", "0"][..],
+        &["--knee-rate", "-inf"],
+        &["--knee-rate", "nan"],
+        &["--contact-height", "-0.1"],
+        &["--contact-speed", "nan"],
+        &["--lock-radius", "-1"],
+    ] {
+        let mut args = vec![
+            "complete",
+            "--graph",
+            &g,
+            "--from",
+            &from,
+            "--to",
+            &to,
+            "--seconds",
+            "5",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(bad);
+        let e = fails_cleanly(&args);
+        assert!(e.contains("bad option"), "{bad:?}: {e}");
+        let mut args = vec![
+            "predict",
+            "--graph",
+            &g,
+            "--history",
+            &from,
+            "--seconds",
+            "1",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(bad);
+        let e = fails_cleanly(&args);
+        assert!(e.contains("bad option"), "{bad:?}: {e}");
+        assert!(!Path::new(&out).exists(), "{bad:?} wrote {out}");
+    }
+    // A negative frame count is clap's usage error (exit 2), naming the flag.
+    let run = mograph(&[
+        "predict",
+        "--graph",
+        &g,
+        "--history",
+        &from,
+        "--seconds",
+        "1",
+        "--out",
+        &out,
+        "--lock-blend",
+        "-3",
+    ]);
+    let e = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{e}");
+    assert!(
+        e.starts_with("error: invalid value '-3' for '--lock-blend"),
+        "{e}"
+    );
+}

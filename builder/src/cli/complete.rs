@@ -1,7 +1,7 @@
 //! `mograph complete --graph G --from FILE@FRAME --to FILE@FRAME --seconds S -k K --out OUT`
 
 use crate::cli::inspect::read_blob;
-use crate::cli::TransitionArg;
+use crate::cli::RestoreArgs;
 use crate::output::{self, QueryJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
@@ -36,18 +36,9 @@ pub struct CompleteArgs {
     /// Exact pose search for the start and end candidates.
     #[arg(long)]
     pub exact: bool,
-    /// How jumps are bridged.
-    #[arg(long, value_enum, default_value_t = TransitionArg::Auto)]
-    pub transition: TransitionArg,
-    /// Leave feet as restored: no foot-contact locking (on by default when the graph has
-    /// leg chains).
-    #[arg(long)]
-    pub no_foot_lock: bool,
-    /// Lock the feet of the rotations too (`.bvh` and the JSON's `rotations`): the hips,
-    /// knees and ankles turn to plant the feet as the positions do (off by default: the
-    /// IK can turn knees faster than the data near jumps).
-    #[arg(long, conflicts_with = "no_foot_lock")]
-    pub lock_rotations: bool,
+    /// How results are restored (transition, foot lock).
+    #[command(flatten)]
+    pub restore: RestoreArgs,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -90,8 +81,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         frames,
         a.k,
         options,
-        a.transition
-            .restore_options(a.no_foot_lock, a.lock_rotations),
+        a.restore.options(),
         start_rot.as_deref(),
         end_rot.as_deref(),
     )?;

@@ -1,5 +1,6 @@
 //! `mograph eval prediction|completion|pose-search`: the paper's tables on held-out data.
 
+use crate::cli::FootLockArgs;
 use crate::eval::completion::{self, CompletionProtocol};
 use crate::eval::pose_search::{self, PoseSearchProtocol};
 use crate::eval::prediction::{self, PredictionProtocol};
@@ -88,26 +89,10 @@ pub struct EvalArgs {
     /// pose-search: `qps-map`.
     #[arg(long, value_name = "PREFIX")]
     pub plots: Option<PathBuf>,
-    /// Completion and prediction: restore the graph's results without foot locking (the
-    /// before/after comparison of issue 6).
-    #[arg(long)]
-    pub no_foot_lock: bool,
-    /// Completion and prediction: foot-lock contact height (m above the rest height; default the runtime's).
-    #[arg(long)]
-    pub contact_height: Option<f32>,
-    /// Completion and prediction: foot-lock contact speed (m/s; default the runtime's).
-    #[arg(long)]
-    pub contact_speed: Option<f32>,
-    /// Completion and prediction: foot-lock blend frames (default the runtime's).
-    #[arg(long)]
-    pub lock_blend: Option<u16>,
-    /// Completion and prediction: foot-lock radius (m; default the runtime's).
-    #[arg(long)]
-    pub lock_radius: Option<f32>,
-    /// Completion and prediction: fastest the foot lock may turn a knee away from its
-    /// animated bend (rad/s, `inf` for no limit; default the runtime's).
-    #[arg(long)]
-    pub knee_rate: Option<f32>,
+    /// Completion and prediction: the foot lock of the graph's results (`--no-foot-lock`
+    /// for the before/after comparison of issue 6).
+    #[command(flatten)]
+    pub lock: FootLockArgs,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
@@ -120,16 +105,7 @@ pub struct EvalArgs {
 impl EvalArgs {
     /// Restore options for the graph's results: the runtime's, with the foot-lock flags.
     fn restore_options(&self) -> mograph_runtime::restore::RestoreOptions {
-        let d = mograph_runtime::restore::RestoreOptions::default();
-        mograph_runtime::restore::RestoreOptions {
-            foot_lock: !self.no_foot_lock,
-            contact_height: self.contact_height.unwrap_or(d.contact_height),
-            contact_speed: self.contact_speed.unwrap_or(d.contact_speed),
-            lock_blend: self.lock_blend.unwrap_or(d.lock_blend),
-            lock_radius: self.lock_radius.unwrap_or(d.lock_radius),
-            knee_rate: self.knee_rate.unwrap_or(d.knee_rate),
-            ..d
-        }
+        self.lock.apply(Default::default())
     }
 }
 

@@ -10,7 +10,7 @@ pub mod predict;
 pub mod render;
 pub mod search;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use mograph_runtime::restore::{RestoreOptions, Transition};
 
 /// `--transition`: how a result's jumps are bridged.
@@ -26,19 +26,84 @@ pub enum TransitionArg {
 }
 
 impl TransitionArg {
-    /// Restore options with this transition, foot locking on unless `no_foot_lock`, the
-    /// rotations' feet locked too with `lock_rotations`.
-    pub fn restore_options(self, no_foot_lock: bool, lock_rotations: bool) -> RestoreOptions {
-        RestoreOptions {
-            foot_lock: !no_foot_lock,
-            foot_lock_rotations: lock_rotations,
-            transition: match self {
-                TransitionArg::Auto => Transition::Auto,
-                TransitionArg::Network => Transition::Network,
-                TransitionArg::Blend => Transition::Blend,
-            },
-            ..RestoreOptions::default()
+    fn transition(self) -> Transition {
+        match self {
+            TransitionArg::Auto => Transition::Auto,
+            TransitionArg::Network => Transition::Network,
+            TransitionArg::Blend => Transition::Blend,
         }
+    }
+}
+
+/// The foot lock's flags, shared by `complete`, `predict` and `eval`. Unset values keep
+/// the runtime's defaults; the runtime checks them (`RestoreOptions`), so a bad value is
+/// its `BadOption` error, the same one a C or WASM caller gets.
+#[derive(Args, Clone, Debug, Default)]
+pub struct FootLockArgs {
+    /// Leave feet as restored: no foot-contact locking (on by default when the graph has
+    /// leg chains).
+    #[arg(long)]
+    pub no_foot_lock: bool,
+    /// Foot-lock contact height: a foot is down within this many metres of its rest height
+    /// (default 0.025).
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub contact_height: Option<f32>,
+    /// Foot-lock contact speed: a down foot is planted below this horizontal speed (m/s;
+    /// default 0.5).
+    #[arg(long, value_name = "M_PER_S", allow_hyphen_values = true)]
+    pub contact_speed: Option<f32>,
+    /// Frames over which a lock blends in and out (default 10).
+    #[arg(long, value_name = "FRAMES", allow_hyphen_values = true)]
+    pub lock_blend: Option<u16>,
+    /// Contacts whose lock would move the ankle further than this are left as animated
+    /// (m; default 0.2).
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub lock_radius: Option<f32>,
+    /// Fastest the lock may turn a knee away from its animated bend (rad/s, above 0; `inf`
+    /// for no limit; default 2).
+    #[arg(long, value_name = "RAD_PER_S", allow_hyphen_values = true)]
+    pub knee_rate: Option<f32>,
+}
+
+impl FootLockArgs {
+    /// `base` with these flags applied.
+    pub fn apply(&self, base: RestoreOptions) -> RestoreOptions {
+        RestoreOptions {
+            foot_lock: base.foot_lock && !self.no_foot_lock,
+            contact_height: self.contact_height.unwrap_or(base.contact_height),
+            contact_speed: self.contact_speed.unwrap_or(base.contact_speed),
+            lock_blend: self.lock_blend.unwrap_or(base.lock_blend),
+            lock_radius: self.lock_radius.unwrap_or(base.lock_radius),
+            knee_rate: self.knee_rate.unwrap_or(base.knee_rate),
+            ..base
+        }
+    }
+}
+
+/// How `complete` and `predict` restore their results.
+#[derive(Args, Clone, Debug, Default)]
+pub struct RestoreArgs {
+    /// How jumps are bridged.
+    #[arg(long, value_enum, default_value_t = TransitionArg::Auto)]
+    pub transition: TransitionArg,
+    /// The foot lock.
+    #[command(flatten)]
+    pub lock: FootLockArgs,
+    /// Lock the feet of the rotations too (`.bvh` and the JSON's `rotations`): the hips,
+    /// knees and ankles turn to plant the feet as the positions do (off by default: the
+    /// IK can turn knees faster than the data near jumps).
+    #[arg(long, conflicts_with = "no_foot_lock")]
+    pub lock_rotations: bool,
+}
+
+impl RestoreArgs {
+    /// The runtime's restore options with these flags.
+    pub fn options(&self) -> RestoreOptions {
+        self.lock.apply(RestoreOptions {
+            transition: self.transition.transition(),
+            foot_lock_rotations: self.lock_rotations,
+            ..RestoreOptions::default()
+        })
     }
 }
 
@@ -86,5 +151,59 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Eval(a) => eval::run(*a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    /// The defaults the flags' help states are the runtime's.
+    #[test]
+    fn lock_flag_help_states_the_runtime_defaults() {
+        let d = RestoreOptions::default();
+        let cli = Cli::command();
+        for sub in ["complete", "predict", "eval"] {
+            let cmd = cli.find_subcommand(sub).unwrap();
+            for (id, default) in [
+                ("contact_height", d.contact_height.to_string()),
+                ("contact_speed", d.contact_speed.to_string()),
+                ("lock_blend", d.lock_blend.to_string()),
+                ("lock_radius", d.lock_radius.to_string()),
+                ("knee_rate", d.knee_rate.to_string()),
+            ] {
+                let arg = cmd.get_arguments().find(|a| a.get_id() == id).unwrap();
+                let help = arg.get_help().unwrap().to_string();
+                assert!(
+                    help.contains(&format!("default {default})")),
+                    "{sub} --{id}: {help:?} vs {default}"
+                );
+            }
+        }
+    }
+
+    /// No flags: the runtime's options; flags land in their fields.
+    #[test]
+    fn restore_args_map_onto_the_options() {
+        assert_eq!(RestoreArgs::default().options(), RestoreOptions::default());
+        let a = RestoreArgs {
+            transition: TransitionArg::Blend,
+            lock: FootLockArgs {
+                knee_rate: Some(f32::INFINITY),
+                lock_blend: Some(3),
+                ..Default::default()
+            },
+            lock_rotations: true,
+        };
+        let o = a.options();
+        assert_eq!(o.transition, Transition::Blend);
+        assert!(o.foot_lock && o.foot_lock_rotations);
+        assert_eq!((o.knee_rate, o.lock_blend), (f32::INFINITY, 3));
+        let off = FootLockArgs {
+            no_foot_lock: true,
+            ..Default::default()
+        };
+        assert!(!off.apply(RestoreOptions::default()).foot_lock);
     }
 }

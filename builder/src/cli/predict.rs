@@ -2,7 +2,7 @@
 
 use crate::cli::complete::frames_for;
 use crate::cli::inspect::read_blob;
-use crate::cli::TransitionArg;
+use crate::cli::RestoreArgs;
 use crate::output::{self, QueryJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
@@ -34,18 +34,9 @@ pub struct PredictArgs {
     /// Exact pose search for the start candidates.
     #[arg(long)]
     pub exact: bool,
-    /// How jumps are bridged.
-    #[arg(long, value_enum, default_value_t = TransitionArg::Auto)]
-    pub transition: TransitionArg,
-    /// Leave feet as restored: no foot-contact locking (on by default when the graph has
-    /// leg chains).
-    #[arg(long)]
-    pub no_foot_lock: bool,
-    /// Lock the feet of the rotations too (`.bvh` and the JSON's `rotations`): the hips,
-    /// knees and ankles turn to plant the feet as the positions do (off by default: the
-    /// IK can turn knees faster than the data near jumps).
-    #[arg(long, conflicts_with = "no_foot_lock")]
-    pub lock_rotations: bool,
+    /// How results are restored (transition, foot lock).
+    #[command(flatten)]
+    pub restore: RestoreArgs,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -79,8 +70,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         horizon,
         a.k,
         options,
-        a.transition
-            .restore_options(a.no_foot_lock, a.lock_rotations),
+        a.restore.options(),
         last_rot.as_deref(),
     )?;
     anyhow::ensure!(
