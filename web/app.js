@@ -36,6 +36,8 @@ function updateLabels() {
   $('start-label').textContent = frameLabel(+$('start').value);
   $('end-label').textContent = frameLabel(+$('end').value);
   $('seconds-label').textContent = `${(+$('seconds').value).toFixed(1)} s = ${framesFor(+$('seconds').value)} frames`;
+  $('knee').disabled = !$('lock').checked;
+  $('lock-label').textContent = $('lock').checked ? 'foot lock on (default)' : 'feet as restored';
   if (!result) draw();
 }
 
@@ -148,12 +150,17 @@ function run(kind, frames, query) {
   }
 }
 
+// The feet controls as restore options (the runtime's defaults: locked, 2 rad/s).
+function restoreOptions() {
+  return { foot_lock: $('lock').checked, knee_rate: Number($('knee').value) };
+}
+
 function runCompletion() {
   const s = +$('start').value, e = +$('end').value;
   const frames = framesFor(+$('seconds').value);
   run('completion', frames, () => ({
-    r: mg.complete(mg.pose(s), mg.pose(e), frames, K, OPTIONS),
-    fields: { start_frame: s, end_frame: e },
+    r: mg.complete(mg.pose(s), mg.pose(e), frames, K, OPTIONS, restoreOptions()),
+    fields: { start_frame: s, end_frame: e, restore: restoreOptions() },
   }));
 }
 
@@ -167,8 +174,8 @@ function runPrediction() {
   for (let f = first; f <= s; f++) history.set(mg.pose(f), (f - first) * n);
   const frames = framesFor(+$('seconds').value);
   run('prediction', frames, () => ({
-    r: mg.predict(history, frames - 1, K, PREDICTION),
-    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1 },
+    r: mg.predict(history, frames - 1, K, PREDICTION, restoreOptions()),
+    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1, restore: restoreOptions() },
   }));
 }
 
@@ -183,7 +190,7 @@ async function main() {
   // Defaults: the golden file's completion between two takes.
   $('start').value = mg.sequences[0].first + 40;
   $('end').value = mg.sequences[3].first + 120;
-  for (const id of ['start', 'end', 'seconds']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
+  for (const id of ['start', 'end', 'seconds', 'lock', 'knee']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
   $('which').addEventListener('change', () => { startedAt = performance.now(); });
   $('complete').addEventListener('click', runCompletion);
   $('predict').addEventListener('click', runPrediction);

@@ -13,6 +13,8 @@ export const STATUS = {
   20: 'arena too small', 21: 'output too small', 22: 'bad pose', 23: 'bad option', 24: 'no index',
 };
 const PATH_BYTES = 136; // MographPath: 16 segments of (first, last) u32, count u32, cost f32
+// MographRestoreOptions (capi/include/mograph.h): 11 words; the two the page sets.
+const RESTORE_BYTES = 44, FOOT_LOCK_AT = 16, KNEE_RATE_AT = 40;
 
 export class Mograph {
   static async load(wasmUrl, blobUrl) {
@@ -109,8 +111,28 @@ export class Mograph {
     return paths;
   }
 
-  /** Restores the path at `p` into `frames` frames from pose `sp` (and to `ep`, or 0). */
-  restore(p, sp, ep, frames) {
+  /**
+   * Writes restore options: the runtime's defaults (mograph_restore_options_default), with
+   * `r.foot_lock` (bool) and `r.knee_rate` (rad/s, Infinity for no limit) when given.
+   */
+  putRestore(r = {}) {
+    const at = this.alloc(RESTORE_BYTES);
+    this.check(this.x.mograph_restore_options_default(at), 'mograph_restore_options_default');
+    const dv = this.dv();
+    // The defaults are 1 and 2 rad/s: anything else there means the layout moved.
+    if (dv.getUint32(at + FOOT_LOCK_AT, true) !== 1 || dv.getFloat32(at + KNEE_RATE_AT, true) !== 2) {
+      throw new Error('MographRestoreOptions layout is not the one this page was written for');
+    }
+    if (r.foot_lock !== undefined) dv.setUint32(at + FOOT_LOCK_AT, r.foot_lock ? 1 : 0, true);
+    if (r.knee_rate !== undefined) dv.setFloat32(at + KNEE_RATE_AT, r.knee_rate, true);
+    return at;
+  }
+
+  /**
+   * Restores the path at `p` into `frames` frames from pose `sp` (and to `ep`, or 0), with
+   * restore options at `ro` (from putRestore).
+   */
+  restore(p, sp, ep, frames, ro) {
     const x = this.x;
     const n = this.joints * 3;
     const rb = x.mograph_restore_arena_bytes(this.h, p, frames) >>> 0;
@@ -118,7 +140,7 @@ export class Mograph {
     try {
       const ra = this.alloc(rb);
       const pos = this.alloc(frames * n * 4);
-      this.check(x.mograph_restore(this.h, p, sp, ep, n, 0, ra, rb, pos, frames * n), 'mograph_restore');
+      this.check(x.mograph_restore(this.h, p, sp, ep, n, ro, ra, rb, pos, frames * n), 'mograph_restore');
       return new Float32Array(x.memory.buffer.slice(pos, pos + frames * n * 4));
     } finally { this.next = mark; }
   }
@@ -126,15 +148,17 @@ export class Mograph {
   /**
    * Prediction: up to k futures of `horizon` frames after the observed poses `history`
    * (Float32Array of whole poses, oldest first), each restored from the last observed pose
-   * into horizon + 1 frames. Options: the golden file's (tests/golden/src/lib.rs). The
-   * arena gets the optional pose cache too when the scratch has room (same answers, faster).
+   * into horizon + 1 frames. Options: the golden file's (tests/golden/src/lib.rs); restore
+   * options `r` as for putRestore. The arena gets the optional pose cache too when the
+   * scratch has room (same answers, faster).
    */
-  predict(history, horizon, k, o) {
+  predict(history, horizon, k, o, r) {
     const x = this.x;
     try {
       const n = this.joints * 3;
       const hp = this.putFloats(history);
       const last = hp + (history.length - n) * 4;
+      const ro = this.putRestore(r);
       const opts = this.putWords([
         ['u', o.max_jumps], ['u', o.beam], ['u', o.start_candidates], ['u', o.start_pool],
         ['u', o.search.kind === 'hashed' ? 1 : 0], ['u', o.search.probes || 0], ['u', o.search.rerank || 0],
@@ -151,21 +175,23 @@ export class Mograph {
       this.check(x.mograph_predict(this.h, hp, history.length, horizon, opts, arena, arenaBytes, out, k, found), 'mograph_predict');
       const ms = performance.now() - t0;
       const paths = this.readPaths(out, this.dv().getUint32(found, true));
-      for (const p of paths) p.motion = this.restore(p.at, last, 0, horizon + 1);
+      for (const p of paths) p.motion = this.restore(p.at, last, 0, horizon + 1, ro);
       return { paths, arenaBytes: need, cacheBytes, ms };
     } finally { this.next = this.mark; }
   }
 
   /**
    * Completion from `start` to `end` (Float32Array poses) in `frames` frames: up to k paths,
-   * each restored to frames. Options: the golden file's (tests/golden/src/lib.rs).
+   * each restored to frames. Options: the golden file's (tests/golden/src/lib.rs); restore
+   * options `r` as for putRestore.
    */
-  complete(start, end, frames, k, o) {
+  complete(start, end, frames, k, o, r) {
     const x = this.x;
     try {
       const n = this.joints * 3;
       const sp = this.putFloats(start);
       const ep = this.putFloats(end);
+      const ro = this.putRestore(r);
       const opts = this.putWords([
         ['u', o.max_jumps], ['u', o.beam], ['u', o.start_candidates], ['u', o.end_candidates],
         ['u', o.candidate_pool], ['u', o.search.kind === 'hashed' ? 1 : 0],
@@ -180,7 +206,7 @@ export class Mograph {
       this.check(x.mograph_complete(this.h, sp, ep, n, frames, opts, arena, arenaBytes, out, k, found), 'mograph_complete');
       const ms = performance.now() - t0;
       const paths = this.readPaths(out, this.dv().getUint32(found, true));
-      for (const p of paths) p.motion = this.restore(p.at, sp, ep, frames);
+      for (const p of paths) p.motion = this.restore(p.at, sp, ep, frames, ro);
       return { paths, arenaBytes, ms };
     } finally { this.next = this.mark; }
   }

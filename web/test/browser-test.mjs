@@ -3,7 +3,8 @@
 // the page's answer equals the golden (native) one — segments exact, costs and restored
 // positions bit for bit (and so within the golden tolerance); then the same for Predict
 // against the golden `predict_frames` query (ten database frames ending at the start
-// pose); that the canvas shows drawn frames, and saves web/screenshot.png.
+// pose); that unticking the foot lock changes the restored feet and not the paths; that the
+// canvas shows drawn frames, and saves web/screenshot.png.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -89,6 +90,25 @@ try {
   check('predict', gotP, qp.answer, qp.horizon + 1);
 
   await set({ start: q.start_frame, end: q.end_frame, seconds: ((q.frames - 1) / fps).toFixed(1) });
+  // Feet as restored first: the lock runs after the search, so the paths are the golden
+  // ones, and the restored feet are not (the golden answer is locked).
+  const lock = (on) => page.evaluate((v) => {
+    const el = document.getElementById('lock'); el.checked = v; el.dispatchEvent(new Event('input'));
+  }, on);
+  await lock(false);
+  const loose = await click('#complete');
+  if (loose) {
+    if (loose.restore?.foot_lock !== false) fail(`unlocked completion ran with ${JSON.stringify(loose.restore)}`);
+    const same = JSON.stringify(loose.paths.map((p) => p.segments)) === JSON.stringify(q.answer.paths.map((p) => p.segments));
+    if (!same) fail('unlocked completion: other paths than the golden ones');
+    let moved = 0;
+    q.answer.restored.samples.forEach((s, i) => s.pose.flat().forEach((v, c) => {
+      moved = Math.max(moved, Math.abs((loose.restored?.samples[i]?.pose[c] ?? NaN) - Math.fround(v)));
+    }));
+    if (!(moved > 10 * tol.position)) fail(`unlocking the feet moved nothing (${moved} m)`);
+    console.log(`browser-test: complete, feet unlocked: same paths; restored samples up to ${moved.toFixed(4)} m from the locked golden answer`);
+  }
+  await lock(true);
   check('complete', await click('#complete'), q.answer, q.frames);
 
   // Let the animation run, then count drawn (non-white) pixels on the canvas.
