@@ -314,6 +314,10 @@ fn a_failing_build_leaves_the_existing_output_alone() {
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
 
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
 #[test]
 fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
     let f = Files::new();
@@ -335,25 +339,39 @@ fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
     let take = data.join("05_06.bvh").display().to_string();
     let (from, to) = (format!("{take}@10"), format!("{take}@100"));
     let out = f.p("res.csv");
+    // The argument list of a completion (5 s, one result) or a prediction (1 s) on it.
+    let query = |kind: &str, extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<&str> = match kind {
+            "complete" => vec![
+                "complete",
+                "--graph",
+                &g,
+                "--from",
+                &from,
+                "--to",
+                &to,
+                "--seconds",
+                "5",
+                "-k",
+                "1",
+            ],
+            _ => vec![
+                "predict",
+                "--graph",
+                &g,
+                "--history",
+                &from,
+                "--seconds",
+                "1",
+            ],
+        };
+        a.extend_from_slice(&["--out", &out]);
+        a.extend_from_slice(extra);
+        a.into_iter().map(String::from).collect()
+    };
     let complete = |extra: &[&str]| -> Output {
         let _ = std::fs::remove_file(&out);
-        let mut args = vec![
-            "complete",
-            "--graph",
-            &g,
-            "--from",
-            &from,
-            "--to",
-            &to,
-            "--seconds",
-            "5",
-            "-k",
-            "1",
-            "--out",
-            &out,
-        ];
-        args.extend_from_slice(extra);
-        mograph(&args)
+        mograph(&strs(&query("complete", extra)))
     };
     assert!(complete(&[]).status.success());
     let plain = std::fs::read(&out).unwrap();
@@ -385,52 +403,14 @@ fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
         &["--contact-speed", "nan"],
         &["--lock-radius", "-1"],
     ] {
-        let mut args = vec![
-            "complete",
-            "--graph",
-            &g,
-            "--from",
-            &from,
-            "--to",
-            &to,
-            "--seconds",
-            "5",
-            "--out",
-            &out,
-        ];
-        args.extend_from_slice(bad);
-        let e = fails_cleanly(&args);
-        assert!(e.contains("bad option"), "{bad:?}: {e}");
-        let mut args = vec![
-            "predict",
-            "--graph",
-            &g,
-            "--history",
-            &from,
-            "--seconds",
-            "1",
-            "--out",
-            &out,
-        ];
-        args.extend_from_slice(bad);
-        let e = fails_cleanly(&args);
-        assert!(e.contains("bad option"), "{bad:?}: {e}");
-        assert!(!Path::new(&out).exists(), "{bad:?} wrote {out}");
+        for kind in ["complete", "predict"] {
+            let e = fails_cleanly(&strs(&query(kind, bad)));
+            assert!(e.contains("bad option"), "{kind} {bad:?}: {e}");
+            assert!(!Path::new(&out).exists(), "{kind} {bad:?} wrote {out}");
+        }
     }
     // A negative frame count is clap's usage error (exit 2), naming the flag.
-    let run = mograph(&[
-        "predict",
-        "--graph",
-        &g,
-        "--history",
-        &from,
-        "--seconds",
-        "1",
-        "--out",
-        &out,
-        "--lock-blend",
-        "-3",
-    ]);
+    let run = mograph(&strs(&query("predict", &["--lock-blend", "-3"])));
     let e = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(2), "{e}");
     assert!(
