@@ -268,6 +268,13 @@ pub fn evaluate(
     report.set("mocap", &["knee_speed_p999"], mocap_knee);
 
     md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m, knee p99.9 = 99.9th percentile of the knee angle's speed rad/s):\n\n| length | pairs | method | scored (= graph found) | foot skating | jerk | jerk / mocap | discontinuity | start error | end error | knee p99.9 |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    let long_methods = [methods[0], methods[1], methods[2], "held_out_mocap"];
+    let long_labels = [
+        labels[0],
+        labels[1],
+        labels[2],
+        "held-out mocap (the pair's own frames)",
+    ];
     let mut rng = Lcg(11);
     let long_opts = CompletionOptions {
         max_jumps: p.long_jumps,
@@ -293,8 +300,9 @@ pub fn evaluate(
             })
             .collect();
         let bar = crate::progress::bar(pairs.len() as u64, &format!("long completion {sec} s"));
-        // Per method: the scores and the knee speeds.
-        type LongRow = Option<([[f64; 5]; 3], [Vec<f32>; 3])>;
+        // Per method (graph, linear interpolation, network, the pair's own held-out frames):
+        // the scores and the knee speeds.
+        type LongRow = Option<([[f64; 5]; 4], [Vec<f32>; 4])>;
         let rows: Vec<anyhow::Result<LongRow>> = pairs
             .par_iter()
             .map(|&(s, e)| {
@@ -348,16 +356,26 @@ pub fn evaluate(
                     }
                     None => ([f64::NAN; 5], Vec::new()),
                 };
-                Ok(Some(([gs, ls, ts], [knees(&g.frames), knees(&lerp), tk])))
+                // Natural pairs have a truth: the take's own frames from start to end.
+                let (ms, mk) = if natural {
+                    let truth = &pos[s * j..(e + 1) * j];
+                    (score(truth, &[]), knees(truth))
+                } else {
+                    ([f64::NAN; 5], Vec::new())
+                };
+                Ok(Some((
+                    [gs, ls, ts, ms],
+                    [knees(&g.frames), knees(&lerp), tk, mk],
+                )))
             })
             .collect();
         bar.finish_and_clear();
         let rows: Vec<LongRow> = rows.into_iter().collect::<anyhow::Result<_>>()?;
-        let ok: Vec<&[[f64; 5]; 3]> = rows.iter().flatten().map(|r| &r.0).collect();
+        let ok: Vec<&[[f64; 5]; 4]> = rows.iter().flatten().map(|r| &r.0).collect();
         let key = format!("{sec}s");
         let mode = if natural { "natural" } else { "random" };
-        for m in 0..3 {
-            if m == 2 && net.is_none() {
+        for m in 0..4 {
+            if (m == 2 && net.is_none()) || (m == 3 && !natural) {
                 continue;
             }
             let mean = |c: usize| {
@@ -380,26 +398,30 @@ pub fn evaluate(
                 "end_error",
             ];
             for (c, name) in names.iter().enumerate() {
-                report.set(methods[m], &[&key, name], mean(c));
+                report.set(long_methods[m], &[&key, name], mean(c));
             }
-            report.set(methods[m], &[&key, "jerk_vs_mocap"], mean(1) / mocap_jerk);
+            report.set(
+                long_methods[m],
+                &[&key, "jerk_vs_mocap"],
+                mean(1) / mocap_jerk,
+            );
             let mut knees: Vec<f32> = rows
                 .iter()
                 .flatten()
                 .flat_map(|r| r.1[m].iter().copied())
                 .collect();
             let knee = quantile(&mut knees, KNEE_QUANTILE) as f64;
-            report.set(methods[m], &[&key, "knee_speed_p999"], knee);
+            report.set(long_methods[m], &[&key, "knee_speed_p999"], knee);
             let found = if m == 0 { ok.len() } else { pairs.len() };
             report.set(
-                methods[m],
+                long_methods[m],
                 &[&key, "found"],
                 found as f64 / pairs.len() as f64,
             );
             md += &format!(
                 "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {} |\n",
                 pairs.len(),
-                labels[m],
+                long_labels[m],
                 ok.len(),
                 pairs.len(),
                 cell(mean(0), 3),
@@ -418,7 +440,7 @@ pub fn evaluate(
         }
     }
     md += &format!(
-        "\nBaselines are scored on the pairs the graph found. Held-out mocap reference: foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s², knee p99.9 {:.1} rad/s. Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}.\n",
+        "\nBaselines are scored on the pairs the graph found; `held-out mocap` is the truth of a natural pair, the take's own frames from its start pose to its end pose (no row for random pairs). Held-out mocap reference (all held-out frames): foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s², knee p99.9 {:.1} rad/s. Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}.\n",
         mocap_skate,
         mocap_jerk,
         mocap_acc,

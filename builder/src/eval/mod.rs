@@ -431,7 +431,14 @@ mod tests {
         if found > 0.0 {
             assert!(get(&c, &["linear_interpolation", "1s", "start_error"]) < 1e-6);
             assert!(get(&c, &["linear_interpolation", "1s", "jerk"]) < 0.1);
+            // The held-out takes are longer than 1 s, so the pairs are natural and their
+            // truth is scored too: it starts and ends on the pair, and it moves.
+            assert!(c.markdown.contains("| 1 s | 4 natural |"), "{}", c.markdown);
+            assert!(get(&c, &["held_out_mocap", "1s", "start_error"]) < 1e-6);
+            assert!(get(&c, &["held_out_mocap", "1s", "end_error"]) < 1e-3);
+            assert!(get(&c, &["held_out_mocap", "1s", "jerk"]) > 0.1);
         }
+        assert!(c.markdown.contains("held-out mocap (the pair's own frames)"));
 
         let s = pose_search::evaluate(
             &data,
