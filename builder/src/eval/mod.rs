@@ -438,7 +438,9 @@ mod tests {
             assert!(get(&c, &["held_out_mocap", "1s", "end_error"]) < 1e-3);
             assert!(get(&c, &["held_out_mocap", "1s", "jerk"]) > 0.1);
         }
-        assert!(c.markdown.contains("held-out mocap (the pair's own frames)"));
+        assert!(c
+            .markdown
+            .contains("held-out mocap (the pair's own frames)"));
 
         let s = pose_search::evaluate(
             &data,
