@@ -36,12 +36,13 @@ pub struct CompleteArgs {
     /// Exact pose search for the start and end candidates.
     #[arg(long)]
     pub exact: bool,
-    /// How results are restored (transition, foot lock).
-    #[command(flatten)]
-    pub restore: RestoreArgs,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
+    /// How results are restored (transition, foot lock).
+    // Last: clap lists the flattened flags under their own heading.
+    #[command(flatten)]
+    pub restore: RestoreArgs,
 }
 
 /// Frames for `seconds` at `fps`, first and last included.

@@ -89,10 +89,6 @@ pub struct EvalArgs {
     /// pose-search: `qps-map`.
     #[arg(long, value_name = "PREFIX")]
     pub plots: Option<PathBuf>,
-    /// Completion and prediction: the foot lock of the graph's results (`--no-foot-lock`
-    /// for the before/after comparison of issue 6).
-    #[command(flatten)]
-    pub lock: FootLockArgs,
     /// Pose-search cluster counts.
     #[arg(long, value_delimiter = ',', default_value = "20,40,60,80,100")]
     pub clusters: Vec<usize>,
@@ -100,6 +96,11 @@ pub struct EvalArgs {
     /// list length, 100); `--rerank` with no value for none.
     #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "128,256,512,1024")]
     pub rerank: Vec<u16>,
+    /// Completion and prediction: the foot lock of the graph's results (`--no-foot-lock`
+    /// for the before/after comparison of issue 6).
+    // Last: clap lists the flattened flags under their own heading.
+    #[command(flatten)]
+    pub lock: FootLockArgs,
 }
 
 impl EvalArgs {

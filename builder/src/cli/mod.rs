@@ -39,6 +39,7 @@ impl TransitionArg {
 /// the runtime's defaults; the runtime checks them (`RestoreOptions`), so a bad value is
 /// its `BadOption` error, the same one a C or WASM caller gets.
 #[derive(Args, Clone, Debug, Default)]
+#[command(next_help_heading = "Foot lock")]
 pub struct FootLockArgs {
     /// Leave feet as restored: no foot-contact locking (on by default when the graph has
     /// leg chains).
