@@ -154,13 +154,18 @@ function run(kind, frames, query) {
 function restoreOptions() {
   return { foot_lock: $('lock').checked, knee_rate: Number($('knee').value) };
 }
+// The same for the summary JSON, which has no Infinity (it would print as null).
+function restoreSummary() {
+  const r = restoreOptions();
+  return { ...r, knee_rate: Number.isFinite(r.knee_rate) ? r.knee_rate : 'inf' };
+}
 
 function runCompletion() {
   const s = +$('start').value, e = +$('end').value;
   const frames = framesFor(+$('seconds').value);
   run('completion', frames, () => ({
     r: mg.complete(mg.pose(s), mg.pose(e), frames, K, OPTIONS, restoreOptions()),
-    fields: { start_frame: s, end_frame: e, restore: restoreOptions() },
+    fields: { start_frame: s, end_frame: e, restore: restoreSummary() },
   }));
 }
 
@@ -175,7 +180,7 @@ function runPrediction() {
   const frames = framesFor(+$('seconds').value);
   run('prediction', frames, () => ({
     r: mg.predict(history, frames - 1, K, PREDICTION, restoreOptions()),
-    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1, restore: restoreOptions() },
+    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1, restore: restoreSummary() },
   }));
 }
 
