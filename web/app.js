@@ -17,7 +17,9 @@ const PREDICTION = {
   max_overlap: 0.5, finished: 256, spread_pool: 8,
 };
 const OBSERVED = 10;
-const K = 3;
+// K results by default (the golden file's); the page offers 1 to MAX_K, and J from 0 to
+// MAX_J jumps in place of the options' own max_jumps.
+const K = 3, MAX_K = 8, MAX_J = 8;
 const $ = (id) => document.getElementById(id);
 const canvas = $('view');
 const ctx = canvas.getContext('2d');
@@ -32,12 +34,22 @@ function frameLabel(f) {
 
 function framesFor(seconds) { return Math.max(2, Math.round(seconds * mg.fps) + 1); }
 
+// The results row: K, and the jump limit J ('' = the options' own, so the defaults
+// reproduce the golden answers).
+function chosenK() { return +$('k').value; }
+function withJumps(options) {
+  const j = $('jumps').value;
+  return j === '' ? options : { ...options, max_jumps: +j };
+}
+
 function updateLabels() {
   $('start-label').textContent = frameLabel(+$('start').value);
   $('end-label').textContent = frameLabel(+$('end').value);
   $('seconds-label').textContent = `${(+$('seconds').value).toFixed(1)} s = ${framesFor(+$('seconds').value)} frames`;
   $('knee').disabled = !$('lock').checked;
   $('lock-label').textContent = $('lock').checked ? 'foot lock on (default)' : 'feet as restored';
+  const golden = chosenK() === K && $('jumps').value === '';
+  $('k-label').textContent = golden ? 'as the golden queries' : `K = ${chosenK()}, J = ${$('jumps').value || '4 / 3'}`;
   if (!result) draw();
 }
 
@@ -137,7 +149,7 @@ function run(kind, frames, query) {
     $('timing').textContent = `${r.paths.length} ${kind === 'prediction' ? 'futures' : 'paths'} in ${r.ms.toFixed(1)} ms, arena ${r.arenaBytes} B${cache}`;
     const best = r.paths[0];
     const summary = {
-      kind, ...fields, frames, k: K, arena_bytes: r.arenaBytes,
+      kind, ...fields, frames, k: chosenK(), arena_bytes: r.arenaBytes,
       paths: r.paths.map((p) => ({ segments: p.segments, jumps: p.jumps, cost: p.cost })),
       restored: best ? { frames, samples: sampleFrames(frames).map((f) => ({ frame: f, pose: Array.from(frameOf(best.motion, f)) })) } : null,
     };
@@ -164,8 +176,8 @@ function runCompletion() {
   const s = +$('start').value, e = +$('end').value;
   const frames = framesFor(+$('seconds').value);
   run('completion', frames, () => ({
-    r: mg.complete(mg.pose(s), mg.pose(e), frames, K, OPTIONS, restoreOptions()),
-    fields: { start_frame: s, end_frame: e, restore: restoreSummary() },
+    r: mg.complete(mg.pose(s), mg.pose(e), frames, chosenK(), withJumps(OPTIONS), restoreOptions()),
+    fields: { start_frame: s, end_frame: e, max_jumps: withJumps(OPTIONS).max_jumps, restore: restoreSummary() },
   }));
 }
 
@@ -179,8 +191,8 @@ function runPrediction() {
   for (let f = first; f <= s; f++) history.set(mg.pose(f), (f - first) * n);
   const frames = framesFor(+$('seconds').value);
   run('prediction', frames, () => ({
-    r: mg.predict(history, frames - 1, K, PREDICTION, restoreOptions()),
-    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1, restore: restoreSummary() },
+    r: mg.predict(history, frames - 1, chosenK(), withJumps(PREDICTION), restoreOptions()),
+    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1, max_jumps: withJumps(PREDICTION).max_jumps, restore: restoreSummary() },
   }));
 }
 
@@ -195,7 +207,9 @@ async function main() {
   // Defaults: the golden file's completion between two takes.
   $('start').value = mg.sequences[0].first + 40;
   $('end').value = mg.sequences[3].first + 120;
-  for (const id of ['start', 'end', 'seconds', 'lock', 'knee']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
+  $('k').innerHTML = Array.from({ length: MAX_K }, (_, i) => `<option${i + 1 === K ? ' selected' : ''}>${i + 1}</option>`).join('');
+  $('jumps').innerHTML += Array.from({ length: MAX_J + 1 }, (_, j) => `<option value="${j}">${j}</option>`).join('');
+  for (const id of ['start', 'end', 'seconds', 'lock', 'knee', 'k', 'jumps']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
   $('which').addEventListener('change', () => { startedAt = performance.now(); });
   $('complete').addEventListener('click', runCompletion);
   $('predict').addEventListener('click', runPrediction);

@@ -3,8 +3,9 @@
 // the page's answer equals the golden (native) one — segments exact, costs and restored
 // positions bit for bit (and so within the golden tolerance); then the same for Predict
 // against the golden `predict_frames` query (ten database frames ending at the start
-// pose); that unticking the foot lock changes the restored feet and not the paths; that the
-// canvas shows drawn frames, and saves web/screenshot.png.
+// pose); that the results row's K and J reach the runtime; that unticking the foot lock
+// changes the restored feet and not the paths; that the canvas shows drawn frames, and
+// saves web/screenshot.png.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -89,7 +90,25 @@ try {
   }
   check('predict', gotP, qp.answer, qp.horizon + 1);
 
+  // The results row: K and J reach the runtime (at least `least` results, at most K, none
+  // with more jumps than asked), then back to the golden defaults.
+  const custom = async (button, k, j, least, label) => {
+    await set({ k, jumps: j });
+    const got = await click(button);
+    if (!got) return;
+    if (got.k !== k || got.max_jumps !== j) fail(`${label}: ran with k ${got.k}, max_jumps ${got.max_jumps}`);
+    if (!(got.paths.length >= least && got.paths.length <= k)) fail(`${label}: ${got.paths.length} results for K = ${k}`);
+    const most = Math.max(...got.paths.map((p) => p.jumps));
+    if (most > j) fail(`${label}: a result with ${most} jumps for J = ${j}`);
+    console.log(`browser-test: ${label}: K = ${k}, J = ${j}: ${got.paths.length} results, at most ${most} jumps`);
+  };
+  await custom('#predict', 6, 0, 6, 'predict, results row');
   await set({ start: q.start_frame, end: q.end_frame, seconds: ((q.frames - 1) / fps).toFixed(1) });
+  // More results than the default 3 with J = 6; with J = 1 this pair has fewer paths.
+  await custom('#complete', 8, 6, 4, 'complete, results row');
+  await custom('#complete', 8, 1, 1, 'complete, results row');
+  await set({ k: 3, jumps: '' });
+
   // Feet as restored first: the lock runs after the search, so the paths are the golden
   // ones, and the restored feet are not (the golden answer is locked).
   const lock = (on) => page.evaluate((v) => {
