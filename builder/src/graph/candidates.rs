@@ -216,31 +216,18 @@ pub fn brute_force(nodes: &Nodes, metric: &NodeMetric, m: usize, min_jump: usize
 
 #[cfg(test)]
 mod tests {
-    use super::super::distance::normalisers;
-    use super::super::nodes::place_nodes;
-    use super::super::synth::{self, Gait};
-    use super::super::Database;
+    use super::super::synth::{Fixture, Gait};
     use super::*;
 
     #[test]
     fn lists_are_exact_sorted_and_skip_near_frames_of_the_same_sequence() {
-        let (p, s) = synth::database(&[
+        let Fixture { nodes, metric, .. } = Fixture::new(&[
             (400, Gait::walk(0)),
             (300, Gait::turn(1)),
             (300, Gait::stand(2)),
             (250, Gait::walk(3)),
             (6, Gait::walk(4)),
         ]);
-        let db = Database {
-            joints: synth::JOINTS,
-            fps: 30.0,
-            positions: &p,
-            sequences: &s,
-        };
-        let nodes = place_nodes(&db, 20, 10);
-        let metric = NodeMetric::new(&db, &nodes, 10, 0.7);
-        let (dp, dm) = normalisers(&metric, &nodes, 40);
-        let metric = metric.with_norms(dp, dm);
         for m in [0, 1, 8, 32, 1000] {
             let c = compute(&nodes, &metric, m, 40);
             assert_eq!(c, brute_force(&nodes, &metric, m, 40), "m = {m}");

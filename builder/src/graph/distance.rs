@@ -253,24 +253,15 @@ fn percentile(x: &mut [f32]) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::synth::{self, Gait};
-    use super::super::{nodes::place_nodes, Database};
+    use super::super::nodes::place_nodes;
+    use super::super::synth::{self, Fixture, Gait};
     use super::*;
 
     #[test]
     fn distance_is_symmetric_zero_on_self_and_matches_its_parts() {
-        let (p, s) = synth::database(&[(200, Gait::walk(0)), (200, Gait::turn(1))]);
-        let db = Database {
-            joints: synth::JOINTS,
-            fps: 30.0,
-            positions: &p,
-            sequences: &s,
-        };
-        let nodes = place_nodes(&db, 20, 10);
-        let m = NodeMetric::new(&db, &nodes, 10, 0.7);
-        let (dp, dm) = normalisers(&m, &nodes, 40);
-        assert!(dp > 0.0 && dm > 0.0);
-        let m = m.with_norms(dp, dm);
+        let f = Fixture::new(&[(200, Gait::walk(0)), (200, Gait::turn(1))]);
+        assert!(f.norms.0 > 0.0 && f.norms.1 > 0.0);
+        let (m, nodes, p) = (&f.metric, &f.nodes, &f.positions);
         for u in 0..nodes.len() {
             assert!(m.distance(u, u).abs() < 1e-3);
             for v in 0..nodes.len() {
@@ -283,7 +274,7 @@ mod tests {
                 assert_eq!(m.pose_bound(u, v), m.pose_bound(v, u));
                 // the runtime in the other order agrees up to rounding
                 let (fu, fv) = (nodes.frame[u] as usize, nodes.frame[v] as usize);
-                let (j, pos) = (synth::JOINTS, &p);
+                let (j, pos) = (synth::JOINTS, p);
                 let raw = pose_distance(&pos[fv * j..(fv + 1) * j], &pos[fu * j..(fu + 1) * j]);
                 assert!((raw - m.pose_dist(u, v)).abs() < 1e-4);
                 let yaw = align(m.pose(v), m.pose(u)).yaw;
@@ -296,12 +287,7 @@ mod tests {
     #[test]
     fn window_is_clamped_at_the_sequence_start() {
         let (p, s) = synth::database(&[(30, Gait::walk(0)), (30, Gait::walk(1))]);
-        let db = Database {
-            joints: synth::JOINTS,
-            fps: 30.0,
-            positions: &p,
-            sequences: &s,
-        };
+        let db = synth::at_30fps(&p, &s);
         let nodes = place_nodes(&db, 20, 10);
         let m = NodeMetric::new(&db, &nodes, 10, 0.7);
         let j = synth::JOINTS;

@@ -364,12 +364,7 @@ mod tests {
     }
 
     fn db<'a>(p: &'a [[f32; 3]], s: &'a [SeqRange]) -> Database<'a> {
-        Database {
-            joints: synth::JOINTS,
-            fps: 30.0,
-            positions: p,
-            sequences: s,
-        }
+        synth::at_30fps(p, s)
     }
 
     #[test]

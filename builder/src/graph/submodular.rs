@@ -234,30 +234,17 @@ pub fn knee(curve: &[f64]) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::super::candidates::{compute, Cand};
-    use super::super::distance::{normalisers, NodeMetric};
-    use super::super::nodes::place_nodes;
-    use super::super::synth::{self, Gait};
-    use super::super::Database;
+    use super::super::synth::{Fixture, Gait};
     use super::*;
 
     fn instance() -> (Nodes, Candidates) {
-        let (p, s) = synth::database(&[
+        let Fixture { nodes, metric, .. } = Fixture::new(&[
             (400, Gait::walk(0)),
             (300, Gait::turn(1)),
             (300, Gait::stand(2)),
             (350, Gait::walk(3)),
             (300, Gait::turn(4)),
         ]);
-        let db = Database {
-            joints: synth::JOINTS,
-            fps: 30.0,
-            positions: &p,
-            sequences: &s,
-        };
-        let nodes = place_nodes(&db, 20, 10);
-        let metric = NodeMetric::new(&db, &nodes, 10, 0.7);
-        let (dp, dm) = normalisers(&metric, &nodes, 40);
-        let metric = metric.with_norms(dp, dm);
         let c = compute(&nodes, &metric, 12, 40);
         (nodes, c)
     }

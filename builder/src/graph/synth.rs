@@ -2,7 +2,9 @@
 //! standing. Gaits share their cycle, so different sequences revisit the same poses and
 //! transitions between them make sense.
 
-use super::SeqRange;
+use super::distance::{normalisers, NodeMetric};
+use super::nodes::{place_nodes, Nodes};
+use super::{Database, SeqRange};
 
 /// Joints per frame.
 pub const JOINTS: usize = 17;
@@ -144,4 +146,46 @@ pub fn database(specs: &[(usize, Gait)]) -> (Vec<[f32; 3]>, Vec<SeqRange>) {
         start += len;
     }
     (pos, seqs)
+}
+
+/// What the graph stages' tests share: a synthetic database, nodes every 20 frames with a
+/// 10-frame motion window, and the node metric (alpha 0.7) normalised over jumps of at
+/// least 40 frames.
+pub struct Fixture {
+    /// Frame-major positions of every sequence.
+    pub positions: Vec<[f32; 3]>,
+    /// The placed nodes.
+    pub nodes: Nodes,
+    /// The normalised node metric.
+    pub metric: NodeMetric,
+    /// The pose and motion normalisers the metric carries.
+    pub norms: (f32, f32),
+}
+
+impl Fixture {
+    /// Builds the fixture for these sequences.
+    pub fn new(specs: &[(usize, Gait)]) -> Fixture {
+        let (positions, sequences) = database(specs);
+        let db = at_30fps(&positions, &sequences);
+        let nodes = place_nodes(&db, 20, 10);
+        let metric = NodeMetric::new(&db, &nodes, 10, 0.7);
+        let norms = normalisers(&metric, &nodes, 40);
+        let metric = metric.with_norms(norms.0, norms.1);
+        Fixture {
+            positions,
+            nodes,
+            metric,
+            norms,
+        }
+    }
+}
+
+/// A database view of synthetic frames at 30 fps.
+pub fn at_30fps<'a>(positions: &'a [[f32; 3]], sequences: &'a [SeqRange]) -> Database<'a> {
+    Database {
+        joints: JOINTS,
+        fps: 30.0,
+        positions,
+        sequences,
+    }
 }
