@@ -17,7 +17,7 @@
 //!    Where the transition network fills the positions around a jump, the rotations are
 //!    still blended this way (the network makes positions, not rotations), so forward
 //!    kinematics of the rotations differs from the positions inside those gaps by the
-//!    network's correction; `tests/tests/rotations.rs` measures it.
+//!    network's correction; `tests/tests/end_to_end/rotations.rs` measures it.
 //! 3. Retimed to the requested frame count: slerp in time (linear for translations).
 //! 4. The root translation meets the start pose's root joint, and the end pose's up to
 //!    the floor transform the position restore uses; optional start and end rotations are

@@ -287,7 +287,7 @@ pub fn search(
             // anyway, and a start near a take's end would otherwise be stuck.
             // Every segment plays at least one frame, also with `min_segment = 0`: leaving
             // on the entry frame itself would make an empty segment (fuzz find, see
-            // tests/tests/fuzz_regressions.rs).
+            // tests/tests/end_to_end/fuzz_regressions.rs).
             let gap = if j == 0 { 1 } else { p.min_segment.max(1) };
             let first_exit = e.entry_frame.saturating_add(gap);
             let last_exit = e

@@ -8,7 +8,7 @@ use mograph_runtime::search::{
 };
 use mograph_runtime::{Arena, Blob};
 
-static SEED: &[u8] = include_bytes!("../../fuzz/seeds/blob/cmu15.mgb");
+static SEED: &[u8] = include_bytes!("../../../fuzz/seeds/blob/cmu15.mgb");
 
 fn split(bytes: &[u8]) -> (Header, usize) {
     let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
