@@ -175,9 +175,10 @@ function restoreSummary() {
 function runCompletion() {
   const s = +$('start').value, e = +$('end').value;
   const frames = framesFor(+$('seconds').value);
+  const options = withJumps(OPTIONS);
   run('completion', frames, () => ({
-    r: mg.complete(mg.pose(s), mg.pose(e), frames, chosenK(), withJumps(OPTIONS), restoreOptions()),
-    fields: { start_frame: s, end_frame: e, max_jumps: withJumps(OPTIONS).max_jumps, restore: restoreSummary() },
+    r: mg.complete(mg.pose(s), mg.pose(e), frames, chosenK(), options, restoreOptions()),
+    fields: { start_frame: s, end_frame: e, max_jumps: options.max_jumps, restore: restoreSummary() },
   }));
 }
 
@@ -190,9 +191,10 @@ function runPrediction() {
   const history = new Float32Array((s - first + 1) * n);
   for (let f = first; f <= s; f++) history.set(mg.pose(f), (f - first) * n);
   const frames = framesFor(+$('seconds').value);
+  const options = withJumps(PREDICTION);
   run('prediction', frames, () => ({
-    r: mg.predict(history, frames - 1, chosenK(), withJumps(PREDICTION), restoreOptions()),
-    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1, max_jumps: withJumps(PREDICTION).max_jumps, restore: restoreSummary() },
+    r: mg.predict(history, frames - 1, chosenK(), options, restoreOptions()),
+    fields: { source_frame: s, observed: s - first + 1, horizon: frames - 1, max_jumps: options.max_jumps, restore: restoreSummary() },
   }));
 }
 
