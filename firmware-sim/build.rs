@@ -157,7 +157,8 @@ fn golden_code(g: &Golden, blob: &Blob) -> (String, usize) {
                     "Query::Complete {{ start: &S{i}, end: &E{i}, frames: {frames}, k: {k}, \
                      options: CompletionOptions {{ max_jumps: {}, beam: {}, start_candidates: {}, \
                      end_candidates: {}, candidate_pool: {}, search: {}, speed_tolerance: {}, \
-                     min_segment: {}, max_overlap: {}, duration_weight: {}, finished: {} }}, \
+                     min_segment: {}, max_overlap: {}, duration_weight: {}, finished: {}, \
+                     slide_weight: {} }}, \
                      restore: {} }},",
                     o.max_jumps,
                     o.beam,
@@ -170,6 +171,7 @@ fn golden_code(g: &Golden, blob: &Blob) -> (String, usize) {
                     f(o.max_overlap),
                     f(o.duration_weight),
                     o.finished,
+                    f(o.slide_weight),
                     restore(r)
                 )
                 .unwrap();

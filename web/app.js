@@ -8,7 +8,7 @@ import { Mograph } from './mograph.js';
 const OPTIONS = {
   max_jumps: 4, beam: 200, start_candidates: 8, end_candidates: 8, candidate_pool: 64,
   search: { kind: 'hashed', probes: 3, rerank: 256 }, speed_tolerance: 0.2, min_segment: 10,
-  max_overlap: 0.5, duration_weight: 1.0, finished: 1024,
+  max_overlap: 0.5, duration_weight: 1.0, finished: 1024, slide_weight: 0.0,
 };
 // The golden file's prediction options (PREDICTION_OPTS), likewise.
 const PREDICTION = {

@@ -197,6 +197,7 @@ export class Mograph {
         ['u', o.candidate_pool], ['u', o.search.kind === 'hashed' ? 1 : 0],
         ['u', o.search.probes || 0], ['u', o.search.rerank || 0], ['f', o.speed_tolerance],
         ['u', o.min_segment], ['f', o.max_overlap], ['f', o.duration_weight], ['u', o.finished],
+        ['f', o.slide_weight || 0],
       ]);
       const arenaBytes = x.mograph_completion_arena_bytes(this.h, opts) >>> 0;
       const arena = this.alloc(arenaBytes);

@@ -136,6 +136,9 @@ typedef struct MographCompletionOptions {
   float duration_weight;
   // Finished paths kept for the diversity pass (1..=2^20).
   uint32_t finished;
+  // Cost per metre of foot slide in the frames a path plays (finite, >= 0; 0 ignores
+  // it).
+  float slide_weight;
 } MographCompletionOptions;
 
 // Options of a prediction. Every field is 4 bytes (44 bytes in all, no padding); start

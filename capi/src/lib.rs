@@ -719,6 +719,9 @@ pub struct MographCompletionOptions {
     pub duration_weight: f32,
     /// Finished paths kept for the diversity pass (1..=2^20).
     pub finished: u32,
+    /// Cost per metre of foot slide in the frames a path plays (finite, >= 0; 0 ignores
+    /// it).
+    pub slide_weight: f32,
 }
 
 impl MographCompletionOptions {
@@ -735,6 +738,7 @@ impl MographCompletionOptions {
             max_overlap: o.max_overlap,
             duration_weight: o.duration_weight,
             finished: o.finished,
+            slide_weight: o.slide_weight,
         }
     }
     fn to_runtime(self) -> Result<CompletionOptions, MographStatus> {
@@ -751,6 +755,7 @@ impl MographCompletionOptions {
             max_overlap: self.max_overlap,
             duration_weight: self.duration_weight,
             finished: self.finished,
+            slide_weight: self.slide_weight,
         })
     }
 }

@@ -105,7 +105,7 @@ fn flatten(g: &Golden) -> String {
                 let _ = writeln!(s, "completion {name} {frames} {k}");
                 let _ = writeln!(
                     s,
-                    "options {} {} {} {} {} {} {:e} {} {:e} {:e} {}",
+                    "options {} {} {} {} {} {} {:e} {} {:e} {:e} {} {:e}",
                     o.max_jumps,
                     o.beam,
                     o.start_candidates,
@@ -116,7 +116,8 @@ fn flatten(g: &Golden) -> String {
                     o.min_segment,
                     o.max_overlap,
                     o.duration_weight,
-                    o.finished
+                    o.finished,
+                    o.slide_weight
                 );
                 let _ = writeln!(
                     s,

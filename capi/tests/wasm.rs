@@ -369,6 +369,7 @@ fn run_in_wasm(w: &mut Wasm, blob: u32, joints: usize, q: &Query) -> Query {
                 f(o.max_overlap),
                 f(o.duration_weight),
                 o.finished,
+                f(o.slide_weight),
             ]);
             *arena_bytes = w
                 .call(

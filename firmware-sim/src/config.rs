@@ -45,6 +45,7 @@ pub const fn completion_options() -> CompletionOptions {
         max_overlap: 0.5,
         duration_weight: 1.0,
         finished: 1024,
+        slide_weight: 0.0,
     }
 }
 

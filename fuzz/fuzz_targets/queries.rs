@@ -27,6 +27,7 @@ struct CompletionSpec {
     max_overlap: F,
     duration_weight: F,
     finished: N,
+    slide_weight: F,
     /// Use the defaults for everything but the search mode (most queries then run deep).
     default: bool,
 }
@@ -54,6 +55,7 @@ impl CompletionSpec {
             max_overlap: self.max_overlap.get(),
             duration_weight: self.duration_weight.get(),
             finished: self.finished.u32(&[0, 1, 4096, 1 << 20, (1 << 20) + 1]),
+            slide_weight: self.slide_weight.get(),
         }
     }
 }

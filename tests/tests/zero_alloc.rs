@@ -83,6 +83,23 @@ fn queries_do_not_allocate() {
     });
     assert_eq!(n, 0, "completion allocated");
     assert!(r.unwrap() > 0);
+    // The foot-slide term takes its prefixes from the arena too.
+    let (r, n) = allocations(|| {
+        CompletionJob {
+            blob: &blob,
+            start: &start,
+            end: &end,
+            frames: 150,
+            options: CompletionOptions {
+                slide_weight: 0.5,
+                ..options
+            },
+            out: &mut plans,
+        }
+        .run(&mut Arena::new(&mut arena))
+    });
+    assert_eq!(n, 0, "completion with slide weight allocated");
+    assert!(r.unwrap() > 0);
 
     let (r, n) = allocations(|| {
         RestoreJob {

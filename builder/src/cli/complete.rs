@@ -36,6 +36,11 @@ pub struct CompleteArgs {
     /// Exact pose search for the start and end candidates.
     #[arg(long)]
     pub exact: bool,
+    /// Cost per metre that the database's ankles slide along the floor in the frames a
+    /// result plays (0: off). Prefers clean contacts over the closest match; README,
+    /// "Foot slide in the search".
+    #[arg(long, default_value_t = 0.0)]
+    pub slide_weight: f32,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -70,6 +75,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         } else {
             SearchMode::DEFAULT_HASHED
         },
+        slide_weight: a.slide_weight,
         ..Default::default()
     };
     // Rotations of the query poses, when their files are on the blob's source skeleton.

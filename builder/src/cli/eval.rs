@@ -96,6 +96,9 @@ pub struct EvalArgs {
     /// list length, 100); `--rerank` with no value for none.
     #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "128,256,512,1024")]
     pub rerank: Vec<u16>,
+    /// Completion: the search's cost per metre of foot slide in the frames a path plays.
+    #[arg(long, default_value_t = 0.0)]
+    pub slide_weight: f32,
     /// Completion and prediction: the foot lock of the graph's results (`--no-foot-lock`
     /// for the before/after comparison of issue 6).
     // Last: clap lists the flattened flags under their own heading.
@@ -299,6 +302,7 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     long_jumps: 15,
                     foot_height: 0.025,
                     restore: a.restore_options(),
+                    slide_weight: a.slide_weight,
                 },
                 net.as_deref(),
             )

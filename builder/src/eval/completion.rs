@@ -39,6 +39,8 @@ pub struct CompletionProtocol {
     pub foot_height: f32,
     /// Restore options of the graph's results (foot locking on or off, etc.).
     pub restore: RestoreOptions,
+    /// The search's foot-slide weight (`CompletionOptions::slide_weight`).
+    pub slide_weight: f32,
 }
 
 const ROOT: usize = 0;
@@ -139,7 +141,10 @@ pub fn evaluate(
     md += "\n";
     let mut gap_cells = vec![vec![(f64::NAN, f64::NAN); p.gaps.len()]; 3];
     let mut gap_notes = Vec::new();
-    let options = CompletionOptions::default();
+    let options = CompletionOptions {
+        slide_weight: p.slide_weight,
+        ..Default::default()
+    };
     for (gi, &n) in p.gaps.iter().enumerate() {
         let len = p.seed + n + 1;
         let all = window_starts(&data.test, len, p.gap_stride);
@@ -278,6 +283,7 @@ pub fn evaluate(
     let mut rng = Lcg(11);
     let long_opts = CompletionOptions {
         max_jumps: p.long_jumps,
+        slide_weight: p.slide_weight,
         ..Default::default()
     };
     for &sec in &p.seconds {

@@ -416,6 +416,7 @@ mod tests {
                 long_jumps: 6,
                 foot_height: 0.025,
                 restore: Default::default(),
+                slide_weight: 0.0,
             },
             None,
         )

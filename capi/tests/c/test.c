@@ -183,6 +183,7 @@ static void run_completion(const MographBlob *blob, size_t pose_len) {
   o.max_overlap = read_f();
   o.duration_weight = read_f();
   o.finished = (uint32_t)read_u();
+  o.slide_weight = read_f();
   expect_word("restore");
   MographRestoreOptions r;
   r.blend = (uint32_t)read_u();

@@ -15,6 +15,7 @@
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
 use super::heap::{finite_cost, push_lazy, sort_by, visit_ascending_by, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
+use super::slide::Slide;
 use super::spread::{self, Scratch};
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, MAX_JOINTS};
@@ -81,6 +82,8 @@ pub enum Goal<'t> {
         max_frames: u32,
         /// Weight of the duration mismatch.
         duration_weight: f32,
+        /// Foot-slide cost, when asked for.
+        slide: Option<&'t SlideCost<'t>>,
     },
     /// After exactly this many frames, anywhere.
     Horizon(u32),
@@ -92,6 +95,25 @@ impl Goal<'_> {
             Goal::Reach { max_frames, .. } => max_frames,
             Goal::Horizon(h) => h,
         }
+    }
+}
+
+/// The foot-slide term of a completion's cost: `weight` per metre the played frames
+/// slide (see [`super::slide`]).
+#[derive(Debug)]
+pub struct SlideCost<'a> {
+    /// Per-node prefixes.
+    pub slide: Slide<'a>,
+    /// Cost per metre.
+    pub weight: f32,
+    /// Slide from each target's take start to the target (same order as the targets).
+    pub at_targets: &'a [f32],
+}
+
+impl SlideCost<'_> {
+    /// Cost of the frames from `entry` (its slide prefix) to a point of prefix `to`.
+    fn between(&self, entry: f32, to: f32) -> f32 {
+        self.weight * (to - entry).max(0.0)
     }
 }
 
@@ -228,6 +250,11 @@ pub fn search(
             if budget == 0 {
                 continue;
             }
+            let slide = match goal {
+                Goal::Reach { slide, .. } => slide,
+                Goal::Horizon(_) => None,
+            };
+            let at_entry = slide.map_or(0.0, |c| c.slide.to_frame(blob, &seq, e.entry_frame));
             // Finishing in this take.
             match goal {
                 Goal::Reach {
@@ -241,7 +268,7 @@ pub fn search(
                     let earliest = e
                         .entry_frame
                         .saturating_add(p.min_segment.min(seq_last.saturating_sub(e.entry_frame)));
-                    for t in targets {
+                    for (k, t) in targets.iter().enumerate() {
                         if t.seq != e.seq || t.frame < earliest {
                             continue;
                         }
@@ -257,7 +284,17 @@ pub fn search(
                             level: j as u32,
                             index: i as u32,
                             end_frame: t.frame,
-                            cost: finite_cost(e.cost + t.cost + duration_weight * miss),
+                            cost: finite_cost(
+                                e.cost
+                                    + t.cost
+                                    + duration_weight * miss
+                                    + slide.map_or(0.0, |c| {
+                                        c.between(
+                                            at_entry,
+                                            c.at_targets.get(k).copied().unwrap_or(at_entry),
+                                        )
+                                    }),
+                            ),
                         };
                         push_done(done, &mut done_len, cap, if per_level { j } else { 0 }, d);
                     }
@@ -306,6 +343,7 @@ pub fn search(
                 let played = e
                     .frames_before
                     .saturating_add(nf.saturating_sub(e.entry_frame));
+                let slid = slide.map_or(0.0, |c| c.between(at_entry, c.slide.to_node(n)));
                 for (edge, target) in blob.transitions(n) {
                     // The bounds first: they drop most children before anything else is read.
                     if let Goal::Reach {
@@ -344,7 +382,7 @@ pub fn search(
                         frames_before: played,
                         parent: i as u32,
                         jump_from: nf,
-                        cost: finite_cost(e.cost + cost),
+                        cost: finite_cost(e.cost + cost + slid),
                     };
                     push_lazy(next, &mut next_len, child);
                 }

@@ -1,10 +1,11 @@
 //! Completion: several different motions from a start pose to an end pose in a given time.
 
-use super::beam::{self, BeamParams, Entry, Goal};
+use super::beam::{self, BeamParams, Entry, Goal, SlideCost};
 use super::bound::{frames_to_targets, jumps_to_targets, Target};
 use super::heap::finite_cost;
 use super::plan::PathPlan;
 use super::pose_search::{check_pose, spread, PoseMatch, PoseSearchJob, SearchMode};
+use super::slide::Slide;
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::Blob;
 use crate::error::Error;
@@ -37,6 +38,9 @@ pub struct CompletionOptions {
     pub duration_weight: f32,
     /// Finished paths kept for the diversity pass.
     pub finished: u32,
+    /// Cost per metre of foot slide in the frames a path plays (see [`super::slide`]):
+    /// 0 ignores it.
+    pub slide_weight: f32,
 }
 
 impl Default for CompletionOptions {
@@ -53,6 +57,7 @@ impl Default for CompletionOptions {
             max_overlap: 0.5,
             duration_weight: 1.0,
             finished: 4096,
+            slide_weight: 0.0,
         }
     }
 }
@@ -88,6 +93,11 @@ impl CompletionOptions {
         if !(self.duration_weight.is_finite() && self.duration_weight >= 0.0) {
             return Err(Error::BadOption {
                 what: "duration_weight must be finite and >= 0",
+            });
+        }
+        if !(self.slide_weight.is_finite() && self.slide_weight >= 0.0) {
+            return Err(Error::BadOption {
+                what: "slide_weight must be finite and >= 0",
             });
         }
         Ok(())
@@ -142,6 +152,10 @@ impl CompletionJob<'_, '_, '_> {
         p.take::<u8>(blob.nodes());
         p.take::<u32>(blob.nodes());
         p.take::<u8>(blob.sequence_count());
+        if options.slide_weight > 0.0 {
+            p.take::<f32>(blob.nodes());
+            p.take::<f32>(options.end_candidates as usize);
+        }
         let search = PoseSearchJob::arena_bytes(options.search);
         let mut total = p;
         options.beam_params().arena(&mut total);
@@ -229,6 +243,22 @@ impl CompletionJob<'_, '_, '_> {
             min_frames_to,
             dirty,
         );
+        let slide = if o.slide_weight > 0.0 {
+            let slide = Slide::fill(blob, arena.take::<f32>(blob.nodes())?);
+            let at = arena.take::<f32>(targets.len())?;
+            for (a, t) in at.iter_mut().zip(targets) {
+                *a = blob
+                    .sequence(t.seq as usize)
+                    .map_or(0.0, |seq| slide.to_frame(blob, &seq, t.frame));
+            }
+            Some(SlideCost {
+                slide,
+                weight: o.slide_weight,
+                at_targets: at,
+            })
+        } else {
+            None
+        };
         let goal = Goal::Reach {
             targets,
             dist,
@@ -237,6 +267,7 @@ impl CompletionJob<'_, '_, '_> {
             min_frames: libm::ceilf(f * (1.0 - tol)).max(2.0) as u32,
             max_frames,
             duration_weight: o.duration_weight,
+            slide: slide.as_ref(),
         };
         beam::search(
             blob,

@@ -1,8 +1,9 @@
 //! Queries: pose search, completion and prediction.
 //!
 //! The modules read in the order a completion runs: [`pose_search`] finds start and end
-//! candidates, [`bound`] computes the per-query jump bound D(·, T), [`beam`] grows paths,
-//! [`plan`] is what it returns.
+//! candidates, [`bound`] computes the per-query jump bound D(·, T), [`slide`] (only with a
+//! slide weight) the feet's slide along each take, [`beam`] grows paths, [`plan`] is what it
+//! returns.
 
 pub mod beam;
 pub mod bound;
@@ -11,6 +12,7 @@ mod heap;
 pub mod plan;
 pub mod pose_search;
 pub mod predict;
+pub mod slide;
 pub mod spread;
 
 pub use complete::{CompletionJob, CompletionOptions};

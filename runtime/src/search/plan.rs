@@ -34,7 +34,8 @@ pub struct PathPlan {
     pub segments: [Segment; MAX_SEGMENTS],
     /// Segments used (jumps + 1).
     pub count: u32,
-    /// Total cost: match costs at both ends, transition costs, duration mismatch.
+    /// Total cost: match costs at both ends, transition costs, duration mismatch, and for
+    /// a completion with a slide weight the foot-slide term.
     pub cost: f32,
 }
 

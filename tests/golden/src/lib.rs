@@ -120,6 +120,7 @@ pub struct CompletionOpts {
     pub max_overlap: f32,
     pub duration_weight: f32,
     pub finished: u32,
+    pub slide_weight: f32,
 }
 
 impl From<CompletionOpts> for CompletionOptions {
@@ -136,6 +137,7 @@ impl From<CompletionOpts> for CompletionOptions {
             max_overlap: o.max_overlap,
             duration_weight: o.duration_weight,
             finished: o.finished,
+            slide_weight: o.slide_weight,
         }
     }
 }
@@ -451,6 +453,7 @@ pub const COMPLETION_OPTS: CompletionOpts = CompletionOpts {
     max_overlap: 0.5,
     duration_weight: 1.0,
     finished: 1024,
+    slide_weight: 0.0,
 };
 
 /// Options used by the golden prediction.
@@ -539,10 +542,12 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
             restored: None,
         },
     });
-    // Completion between perturbed poses, exact candidate search.
+    // Completion between perturbed poses, exact candidate search, with the foot-slide
+    // term in the cost.
     let (a, b) = (frame_in(&blob, 1, 60), frame_in(&blob, 4, 200));
     let exact = CompletionOpts {
         search: Mode::Exact,
+        slide_weight: 0.5,
         ..COMPLETION_OPTS
     };
     queries.push(Query::Completion {

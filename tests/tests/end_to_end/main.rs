@@ -8,6 +8,7 @@ mod blob_hostile;
 mod build_real;
 mod completion;
 mod foot_lock;
+mod foot_slide;
 mod fuzz_regressions;
 mod rotations;
 mod transition_restore;

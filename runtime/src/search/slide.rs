@@ -1,0 +1,94 @@
+//! Foot slide of the database's own frames, for a completion cost that prefers clean
+//! contacts.
+//!
+//! The foot lock in [`crate::restore`] holds a foot that is down and slow, but a foot that
+//! shuffles along the floor (low, and faster than the lock's contact speed) is played as
+//! recorded. Which takes a path plays decides how much of that it has, so the search can
+//! charge for it: [`CompletionOptions::slide_weight`](super::CompletionOptions) per metre
+//! that a leg's ankle moves horizontally while within [`SLIDE_HEIGHT`] of its rest height,
+//! over the frames each segment plays.
+//!
+//! One pass over the database per query fills a prefix per node (the slide from its take's
+//! first frame to the node's frame); a segment's slide is then two lookups plus at most a
+//! stride of frames at either end.
+
+use crate::blob::{Blob, SequenceRef};
+
+/// Height above a leg's rest height (metres) below which an ankle counts as on the floor;
+/// the restore's default contact height.
+pub const SLIDE_HEIGHT: f32 = 0.025;
+
+/// Horizontal ankle speed (m/s) above which a low foot slides: the restore's default
+/// contact speed, below which its lock holds the foot instead.
+pub const SLIDE_SPEED: f32 = 0.5;
+
+/// Per-node slide prefixes of one blob, over caller storage.
+#[derive(Debug)]
+pub struct Slide<'a> {
+    prefix: &'a [f32],
+}
+
+impl<'a> Slide<'a> {
+    /// Fills `prefix` (one per node of `blob`) and wraps it. A blob without legs slides 0.
+    pub fn fill(blob: &Blob, prefix: &'a mut [f32]) -> Slide<'a> {
+        prefix.fill(0.0);
+        if !blob.legs().is_empty() {
+            for s in 0..blob.sequence_count() {
+                let Some(seq) = blob.sequence(s) else {
+                    continue;
+                };
+                let mut acc = 0.0f32;
+                let mut at = seq.first_frame;
+                for k in 0..seq.nodes {
+                    let Some(n) = seq.first_node.checked_add(k) else {
+                        break;
+                    };
+                    let Some(f) = blob.node_frame(n) else { break };
+                    acc += frames_slide(blob, at, f);
+                    at = at.max(f);
+                    if let Some(p) = prefix.get_mut(n as usize) {
+                        *p = acc;
+                    }
+                }
+            }
+        }
+        Slide { prefix }
+    }
+
+    /// Slide from the first frame of `seq` to `frame` (0 outside the take).
+    pub fn to_frame(&self, blob: &Blob, seq: &SequenceRef, frame: u32) -> f32 {
+        let Some(n) = blob.node_at_or_before(seq, frame) else {
+            return 0.0;
+        };
+        let base = self.prefix.get(n as usize).copied().unwrap_or(0.0);
+        let from = blob.node_frame(n).unwrap_or(frame);
+        base + frames_slide(blob, from, frame)
+    }
+
+    /// Slide from the first frame of its take to node `n`'s frame.
+    pub fn to_node(&self, n: u32) -> f32 {
+        self.prefix.get(n as usize).copied().unwrap_or(0.0)
+    }
+}
+
+/// Slide over the steps `from -> from + 1 -> ... -> to` (frames of one take).
+fn frames_slide(blob: &Blob, from: u32, to: u32) -> f32 {
+    let mut sum = 0.0f32;
+    let fast = SLIDE_SPEED / blob.fps().max(1.0);
+    for leg in blob.legs().iter() {
+        let ankle = leg.ankle as usize;
+        let floor = leg.rest_height + SLIDE_HEIGHT;
+        let mut prev = blob.joint_position(from as usize, ankle);
+        for f in from.saturating_add(1)..=to {
+            let cur = blob.joint_position(f as usize, ankle);
+            if let (Some(a), Some(b)) = (prev, cur) {
+                let d = libm::hypotf(b[0] - a[0], b[2] - a[2]);
+                if a[1].max(b[1]) < floor && d > fast {
+                    sum += d;
+                }
+            }
+            prev = cur;
+        }
+    }
+    sum
+}
