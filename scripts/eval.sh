@@ -81,6 +81,10 @@ run cmu-prediction-humaneva prediction "${CMU[@]}" --preset humaneva --windows 4
 run bn-completion completion "${BN[@]}" --fps 30 --windows 300 --pairs 20
 run bn-net-completion completion "${BNN[@]}" --fps 30 --windows 300 --pairs 20 "${net_args[@]}"
 run cmu-completion completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 "${net_args[@]}"
+# The same completions with the search's foot-slide term (CompletionOptions::slide_weight,
+# off by default; 0.1 chosen on the bn-val split, README "Foot slide in the search").
+run bn-completion-slide completion "${BN[@]}" --fps 30 --windows 300 --pairs 20 --slide-weight 0.1
+run cmu-completion-slide completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 --slide-weight 0.1
 run bn-pose-search pose-search "${BN[@]}" --queries 1000 --threshold 0.05 --plots docs/plots/bn-pose-search
 
 # Assemble the BENCHMARKS.md section.
@@ -90,7 +94,8 @@ sec=$OUT/section.md
   echo
   echo "Generated $(date -u '+%Y-%m-%d %H:%M UTC') on $(nproc) cores ($(uname -sm)), $(rustc --version | cut -d' ' -f1-2), release build; load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)."
   echo "Bandai Namco: $(wc -l < "$OUT/bn-train.txt") train / $(wc -l < "$OUT/bn-test.txt") test takes (sorted list, NR % 5 == 1 held out). CMU exp-map: $(wc -l < "$OUT/cmu-train.txt") train / $(wc -l < "$OUT/cmu-test.txt") test takes. Transition network: $( [ -f "$NET" ] && echo "$NET ($(stat -c %s "$NET") bytes)" || echo none)."
-  for name in bn-prediction-h36m cmu-prediction-h36m cmu-prediction-humaneva bn-completion bn-net-completion cmu-completion bn-pose-search; do
+  for name in bn-prediction-h36m cmu-prediction-h36m cmu-prediction-humaneva bn-completion bn-net-completion cmu-completion \
+    bn-completion-slide cmu-completion-slide bn-pose-search; do
     echo
     echo "### $name"
     echo

@@ -47,6 +47,9 @@ pub struct BenchArgs {
     /// Allowed playback-speed change.
     #[arg(long, default_value_t = 0.2)]
     pub speed_tolerance: f32,
+    /// The completions' foot-slide weight (`CompletionOptions::slide_weight`).
+    #[arg(long, default_value_t = 0.0)]
+    pub slide_weight: f32,
     /// Completion pairs: `natural` takes both poses from one held-out take, `seconds`
     /// apart (a motion known to exist); `random` pairs any two held-out poses.
     #[arg(long, default_value = "natural")]
@@ -255,6 +258,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             end_candidates: a.candidates,
             candidate_pool: a.candidates.max(128),
             speed_tolerance: a.speed_tolerance,
+            slide_weight: a.slide_weight,
             ..Default::default()
         };
         let arena_bytes = CompletionJob::arena_bytes(&blob, &options);

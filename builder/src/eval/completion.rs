@@ -446,20 +446,26 @@ pub fn evaluate(
         }
     }
     md += &format!(
-        "\nBaselines are scored on the pairs the graph found; `held-out mocap` is the truth of a natural pair, the take's own frames from its start pose to its end pose (no row for random pairs). Held-out mocap reference (all held-out frames): foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s², knee p99.9 {:.1} rad/s. Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}.\n",
+        "\nBaselines are scored on the pairs the graph found; `held-out mocap` is the truth of a natural pair, the take's own frames from its start pose to its end pose (no row for random pairs). Held-out mocap reference (all held-out frames): foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s², knee p99.9 {:.1} rad/s. Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}{}.\n",
         mocap_skate,
         mocap_jerk,
         mocap_acc,
         mocap_knee,
         p.foot_height,
         p.long_jumps,
-        if p.restore.foot_lock { "on" } else { "off" }
+        if p.restore.foot_lock { "on" } else { "off" },
+        if p.slide_weight > 0.0 {
+            format!("; the graph's search (gap filling too) charges {} per metre of foot slide (`slide_weight`, README \"Foot slide in the search\")", p.slide_weight)
+        } else {
+            String::new()
+        }
     );
     report.note("gap_windows", gap_notes.join("; "));
     report.note("fps", fps);
     report.note("seed_frames", p.seed);
     report.note("foot_height", p.foot_height);
     report.note("foot_lock", p.restore.foot_lock);
+    report.note("slide_weight", p.slide_weight);
     report.note("transition_network", net.is_some());
     report.markdown = md;
     Ok(report)

@@ -910,21 +910,22 @@ impl<'a> Blob<'a> {
         }))
     }
 
-    /// Global position of joint `j` in frame `f` (`None` past the last frame or joint).
-    pub fn joint_position(&self, f: usize, j: usize) -> Option<[f32; 3]> {
+    /// Position of joint `j` in frame `f` relative to the frame's root (`None` past the last
+    /// frame or joint); add [`root_position`](Self::root_position) for the global one.
+    #[inline]
+    pub fn joint_offset(&self, f: usize, j: usize) -> Option<[f32; 3]> {
         if j >= self.joints() {
             return None;
         }
-        let root = self.root_position(f)?;
         let scale = self.header.pose_scale;
         let at = f
             .checked_mul(self.joints())?
             .checked_add(j)?
             .checked_mul(3)?;
         let rel = self.poses.slice(at, at.checked_add(3)?)?;
-        let mut out = root;
+        let mut out = [0.0f32; 3];
         for (v, r) in out.iter_mut().zip(rel.iter()) {
-            *v += r as f32 * scale;
+            *v = r as f32 * scale;
         }
         Some(out)
     }

@@ -12,7 +12,7 @@
 //! first frame to the node's frame); a segment's slide is then two lookups plus at most a
 //! stride of frames at either end.
 
-use crate::blob::{Blob, SequenceRef};
+use crate::blob::{Blob, SequenceRef, MAX_LEGS};
 
 /// Height above a leg's rest height (metres) below which an ankle counts as on the floor;
 /// the restore's default contact height.
@@ -71,23 +71,32 @@ impl<'a> Slide<'a> {
     }
 }
 
-/// Slide over the steps `from -> from + 1 -> ... -> to` (frames of one take).
+/// Slide over the steps `from -> from + 1 -> ... -> to` (frames of one take). Frames
+/// outer and legs inner, so each frame's root is read once.
 fn frames_slide(blob: &Blob, from: u32, to: u32) -> f32 {
-    let mut sum = 0.0f32;
+    let legs = blob.legs();
     let fast = SLIDE_SPEED / blob.fps().max(1.0);
-    for leg in blob.legs().iter() {
-        let ankle = leg.ankle as usize;
-        let floor = leg.rest_height + SLIDE_HEIGHT;
-        let mut prev = blob.joint_position(from as usize, ankle);
-        for f in from.saturating_add(1)..=to {
-            let cur = blob.joint_position(f as usize, ankle);
-            if let (Some(a), Some(b)) = (prev, cur) {
-                let d = libm::hypotf(b[0] - a[0], b[2] - a[2]);
-                if a[1].max(b[1]) < floor && d > fast {
-                    sum += d;
+    let fast_sq = fast * fast;
+    let mut prev = [None::<[f32; 3]>; MAX_LEGS];
+    let mut sum = 0.0f32;
+    for f in from..=to {
+        let root = blob.root_position(f as usize);
+        for (leg, p) in legs.iter().zip(prev.iter_mut()) {
+            let cur = root.and_then(|r| {
+                let o = blob.joint_offset(f as usize, leg.ankle as usize)?;
+                Some([r[0] + o[0], r[1] + o[1], r[2] + o[2]])
+            });
+            if let (Some(a), Some(b)) = (*p, cur) {
+                if a[1].max(b[1]) < leg.rest_height + SLIDE_HEIGHT {
+                    let (dx, dz) = (b[0] - a[0], b[2] - a[2]);
+                    let d_sq = dx * dx + dz * dz;
+                    // Most low steps are slow: no square root for them.
+                    if d_sq > fast_sq {
+                        sum += libm::sqrtf(d_sq);
+                    }
                 }
             }
-            prev = cur;
+            *p = cur;
         }
     }
     sum

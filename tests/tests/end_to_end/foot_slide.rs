@@ -14,11 +14,15 @@ fn played_slide(blob: &Blob, plan: &PathPlan) -> f32 {
     for seg in plan.segments() {
         for leg in blob.legs().iter() {
             let floor = leg.rest_height + SLIDE_HEIGHT;
+            let ankle = |f: u32| {
+                let (r, o) = (
+                    blob.root_position(f as usize).unwrap(),
+                    blob.joint_offset(f as usize, leg.ankle as usize).unwrap(),
+                );
+                [r[0] + o[0], r[1] + o[1], r[2] + o[2]]
+            };
             for f in seg.first + 1..=seg.last {
-                let a = blob
-                    .joint_position(f as usize - 1, leg.ankle as usize)
-                    .unwrap();
-                let b = blob.joint_position(f as usize, leg.ankle as usize).unwrap();
+                let (a, b) = (ankle(f - 1), ankle(f));
                 let d = (b[0] - a[0]).hypot(b[2] - a[2]);
                 if a[1].max(b[1]) < floor && d > fast {
                     sum += d;
