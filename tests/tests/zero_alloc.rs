@@ -66,40 +66,27 @@ fn queries_do_not_allocate() {
     assert_eq!(n, 0, "pose search allocated");
     assert_eq!(r.unwrap(), 10);
 
-    let options = CompletionOptions {
-        search: SearchMode::Exact,
-        ..Default::default()
-    };
-    let (r, n) = allocations(|| {
-        CompletionJob {
-            blob: &blob,
-            start: &start,
-            end: &end,
-            frames: 150,
-            options,
-            out: &mut plans,
-        }
-        .run(&mut Arena::new(&mut arena))
-    });
-    assert_eq!(n, 0, "completion allocated");
-    assert!(r.unwrap() > 0);
-    // The foot-slide term takes its prefixes from the arena too.
-    let (r, n) = allocations(|| {
+    let complete = |slide_weight, plans: &mut [PathPlan], arena: &mut [u8]| {
         CompletionJob {
             blob: &blob,
             start: &start,
             end: &end,
             frames: 150,
             options: CompletionOptions {
-                slide_weight: 0.5,
-                ..options
+                search: SearchMode::Exact,
+                slide_weight,
+                ..Default::default()
             },
-            out: &mut plans,
+            out: plans,
         }
-        .run(&mut Arena::new(&mut arena))
-    });
-    assert_eq!(n, 0, "completion with slide weight allocated");
-    assert!(r.unwrap() > 0);
+        .run(&mut Arena::new(arena))
+    };
+    // Without and with the foot-slide term, whose prefixes come from the arena too.
+    for slide_weight in [0.0, 0.5] {
+        let (r, n) = allocations(|| complete(slide_weight, &mut plans, &mut arena));
+        assert_eq!(n, 0, "completion (slide weight {slide_weight}) allocated");
+        assert!(r.unwrap() > 0);
+    }
 
     let (r, n) = allocations(|| {
         RestoreJob {
@@ -134,20 +121,7 @@ fn queries_do_not_allocate() {
 
     // A too-small arena is an error, not a panic, and still allocates nothing.
     let mut tiny = [0u8; 64];
-    let (r, n) = allocations(|| {
-        CompletionJob {
-            blob: &blob,
-            start: &start,
-            end: &end,
-            frames: 150,
-            options: CompletionOptions {
-                search: SearchMode::Exact,
-                ..Default::default()
-            },
-            out: &mut plans,
-        }
-        .run(&mut Arena::new(&mut tiny))
-    });
+    let (r, n) = allocations(|| complete(0.0, &mut plans, &mut tiny));
     assert_eq!(n, 0);
     assert!(matches!(
         r,
