@@ -5,8 +5,8 @@
 //! shuffles along the floor (low, and faster than the lock's contact speed) is played as
 //! recorded. Which takes a path plays decides how much of that it has, so the search can
 //! charge for it: [`CompletionOptions::slide_weight`](super::CompletionOptions) per metre
-//! that a leg's ankle moves horizontally while within [`SLIDE_HEIGHT`] of its rest height,
-//! over the frames each segment plays.
+//! that a leg's ankle moves horizontally while within [`SLIDE_HEIGHT`] of its rest height
+//! and faster than [`SLIDE_SPEED`], over the frames each segment plays.
 //!
 //! One pass over the database per query fills a prefix per node (the slide from its take's
 //! first frame to the node's frame); a segment's slide is then two lookups plus at most a
