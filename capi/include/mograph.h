@@ -112,7 +112,8 @@ typedef struct MographPath {
 } MographPath;
 
 // Options of a completion. Every field is 4 bytes (56 bytes in all, no padding); start
-// from [`mograph_completion_options_default`].
+// from [`mograph_completion_options_default`], so fields added at the end get their
+// defaults.
 typedef struct MographCompletionOptions {
   // J: most jumps per path (0..=15).
   uint32_t max_jumps;
@@ -141,7 +142,7 @@ typedef struct MographCompletionOptions {
   float slide_weight;
 } MographCompletionOptions;
 
-// Options of a prediction. Every field is 4 bytes (44 bytes in all, no padding); start
+// Options of a prediction. Every field is 4 bytes (48 bytes in all, no padding); start
 // from [`mograph_prediction_options_default`].
 typedef struct MographPredictionOptions {
   // J: most jumps per future (0..=15).

@@ -693,7 +693,8 @@ pub unsafe extern "C" fn mograph_path_frames(p: *const MographPath) -> u32 {
 // Completion
 
 /// Options of a completion. Every field is 4 bytes (56 bytes in all, no padding); start
-/// from [`mograph_completion_options_default`].
+/// from [`mograph_completion_options_default`], so fields added at the end get their
+/// defaults.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MographCompletionOptions {
@@ -723,6 +724,9 @@ pub struct MographCompletionOptions {
     /// it).
     pub slide_weight: f32,
 }
+
+// The size the doc comment states (14 four-byte words; `search` is three of them).
+const _: () = assert!(size_of::<MographCompletionOptions>() == 56);
 
 impl MographCompletionOptions {
     fn from_runtime(o: &CompletionOptions) -> Self {
@@ -836,7 +840,7 @@ pub unsafe extern "C" fn mograph_complete(
 // ---------------------------------------------------------------------------------------
 // Prediction
 
-/// Options of a prediction. Every field is 4 bytes (44 bytes in all, no padding); start
+/// Options of a prediction. Every field is 4 bytes (48 bytes in all, no padding); start
 /// from [`mograph_prediction_options_default`].
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -865,6 +869,9 @@ pub struct MographPredictionOptions {
     /// overlap; <= 65535).
     pub spread_pool: u32,
 }
+
+// The size the doc comment states.
+const _: () = assert!(size_of::<MographPredictionOptions>() == 48);
 
 impl MographPredictionOptions {
     fn from_runtime(o: &PredictionOptions) -> Self {
