@@ -15,7 +15,7 @@
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
 use super::heap::{finite_cost, push_lazy, sort_by, visit_ascending_by, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
-use super::slide::Slide;
+use super::slide::SlideCost;
 use super::spread::{self, Scratch};
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, MAX_JOINTS};
@@ -95,25 +95,6 @@ impl Goal<'_> {
             Goal::Reach { max_frames, .. } => max_frames,
             Goal::Horizon(h) => h,
         }
-    }
-}
-
-/// The foot-slide term of a completion's cost: `weight` per metre the played frames
-/// slide (see [`super::slide`]).
-#[derive(Debug)]
-pub struct SlideCost<'a> {
-    /// Per-node prefixes.
-    pub slide: Slide<'a>,
-    /// Cost per metre.
-    pub weight: f32,
-    /// Slide from each target's take start to the target (same order as the targets).
-    pub at_targets: &'a [f32],
-}
-
-impl SlideCost<'_> {
-    /// Cost of the frames from `entry` (its slide prefix) to a point of prefix `to`.
-    fn between(&self, entry: f32, to: f32) -> f32 {
-        self.weight * (to - entry).max(0.0)
     }
 }
 

@@ -1,11 +1,11 @@
 //! Completion: several different motions from a start pose to an end pose in a given time.
 
-use super::beam::{self, BeamParams, Entry, Goal, SlideCost};
+use super::beam::{self, BeamParams, Entry, Goal};
 use super::bound::{frames_to_targets, jumps_to_targets, Target};
 use super::heap::finite_cost;
 use super::plan::PathPlan;
 use super::pose_search::{check_pose, spread, PoseMatch, PoseSearchJob, SearchMode};
-use super::slide::Slide;
+use super::slide::{Slide, SlideCost};
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::Blob;
 use crate::error::Error;

@@ -71,6 +71,25 @@ impl<'a> Slide<'a> {
     }
 }
 
+/// The foot-slide term of a completion's cost: `weight` per metre the played frames
+/// slide (see the module docs).
+#[derive(Debug)]
+pub struct SlideCost<'a> {
+    /// Per-node prefixes.
+    pub slide: Slide<'a>,
+    /// Cost per metre.
+    pub weight: f32,
+    /// Slide from each target's take start to the target (same order as the targets).
+    pub at_targets: &'a [f32],
+}
+
+impl SlideCost<'_> {
+    /// Cost of the frames from `entry` (its slide prefix) to a point of prefix `to`.
+    pub(super) fn between(&self, entry: f32, to: f32) -> f32 {
+        self.weight * (to - entry).max(0.0)
+    }
+}
+
 /// Slide over the steps `from -> from + 1 -> ... -> to` (frames of one take). Frames
 /// outer and legs inner, so each frame's root is read once.
 fn frames_slide(blob: &Blob, from: u32, to: u32) -> f32 {
