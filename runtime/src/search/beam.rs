@@ -9,6 +9,11 @@
 //! can finish: on an end candidate (completion) or after exactly `horizon` frames
 //! (prediction).
 //!
+//! Completion drops twins when a level is complete: entries that enter the same frame after
+//! the same number of frames played. From there both can only grow the same paths, so the
+//! dearer twin's are never better, yet paths that jump a few frames apart through the same
+//! takes make twins again and again and fill the beam with them (README, *How it works*).
+//!
 //! Work bound: at most `(J + 1) * Q` entries, each walking at most
 //! `max_frames / stride + 2` nodes and their edges, plus `|T|` end checks per entry.
 
@@ -373,6 +378,9 @@ pub fn search(
                 n = after;
             }
         }
+        if matches!(goal, Goal::Reach { .. }) {
+            next_len = drop_twins(next.get_mut(..next_len).unwrap_or(&mut []));
+        }
         if let Some(l) = level_len.get_mut(j.saturating_add(1)) {
             *l = next_len;
         }
@@ -461,6 +469,36 @@ pub fn search(
         written < out.len()
     });
     Ok(written)
+}
+
+/// Sorts a level's entries by their state (node entered, frames played before it), cheapest
+/// first within a state, and keeps the cheapest of each state. Returns how many are kept.
+fn drop_twins(level: &mut [Entry]) -> usize {
+    sort_by(level, |a, b| {
+        a.entry_frame
+            .cmp(&b.entry_frame)
+            .then(a.frames_before.cmp(&b.frames_before))
+            .then(a.cost.total_cmp(&b.cost))
+            .then(a.parent.cmp(&b.parent))
+            .then(a.jump_from.cmp(&b.jump_from))
+    });
+    let mut kept = 0usize;
+    for i in 0..level.len() {
+        let Some(e) = level.get(i).copied() else {
+            break;
+        };
+        let last_kept = kept.checked_sub(1).and_then(|k| level.get(k));
+        if last_kept
+            .is_some_and(|k| (k.entry_frame, k.frames_before) == (e.entry_frame, e.frames_before))
+        {
+            continue;
+        }
+        if let Some(slot) = level.get_mut(kept) {
+            *slot = e;
+        }
+        kept = kept.saturating_add(1);
+    }
+    kept
 }
 
 /// Cheapest first; ties broken by where the path ends in the beam, so the order (and the
@@ -793,4 +831,43 @@ fn rebuild(entries: &[Entry], q: usize, level_len: &[usize], d: &Done) -> Option
     plan.count = levels as u32;
     plan.cost = d.cost;
     Some(plan)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(entry_frame: u32, frames_before: u32, cost: f32, parent: u32) -> Entry {
+        Entry {
+            entry_frame,
+            seq: 0,
+            frames_before,
+            parent,
+            jump_from: 0,
+            cost,
+        }
+    }
+
+    #[test]
+    fn drop_twins_keeps_the_cheapest_of_each_state() {
+        let mut level = [
+            entry(40, 10, 0.9, 0),
+            entry(40, 12, 0.5, 1), // same frame, other timing: not a twin
+            entry(40, 10, 0.3, 2), // the cheaper twin of the first
+            entry(80, 10, 0.7, 3),
+            entry(40, 10, 0.6, 4),
+        ];
+        assert_eq!(drop_twins(&mut level), 3);
+        let state = |e: &Entry| (e.entry_frame, e.frames_before, e.cost, e.parent);
+        assert_eq!(state(&level[0]), (40, 10, 0.3, 2));
+        assert_eq!(state(&level[1]), (40, 12, 0.5, 1));
+        assert_eq!(state(&level[2]), (80, 10, 0.7, 3));
+    }
+
+    #[test]
+    fn drop_twins_on_no_twins_and_on_nothing() {
+        let mut level = [entry(1, 0, 0.2, 0), entry(2, 0, 0.1, 1)];
+        assert_eq!(drop_twins(&mut level), 2);
+        assert_eq!(drop_twins(&mut []), 0);
+    }
 }
