@@ -12,6 +12,7 @@ export const STATUS = {
   14: 'checksum mismatch', 15: 'schema', 16: 'sections', 17: 'count', 18: 'invalid value',
   20: 'arena too small', 21: 'output too small', 22: 'bad pose', 23: 'bad option', 24: 'no index',
 };
+const ABI_VERSION = 1; // MOGRAPH_ABI_VERSION in capi/include/mograph.h
 const PATH_BYTES = 136; // MographPath: 16 segments of (first, last) u32, count u32, cost f32
 // MographRestoreOptions (capi/include/mograph.h): 11 words; the two the page sets.
 const RESTORE_BYTES = 44, FOOT_LOCK_AT = 16, KNEE_RATE_AT = 40;
@@ -27,6 +28,10 @@ export class Mograph {
   }
 
   constructor(x, blobBytes, wasmBytes) {
+    // The struct offsets below are those of this C ABI version (capi/include/mograph.h).
+    if (x.mograph_abi_version() !== ABI_VERSION) {
+      throw new Error(`mograph.wasm has C ABI ${x.mograph_abi_version()}, this wrapper expects ${ABI_VERSION}: rebuild it (scripts/build-wasm)`);
+    }
     this.x = x;
     this.wasmBytes = wasmBytes;
     this.base = x.mograph_scratch_ptr() >>> 0;

@@ -14,6 +14,13 @@
 // 64-bit words of a [`MographBlobStorage`] (2048 bytes).
 #define MOGRAPH_BLOB_STORAGE_WORDS 256
 
+// Version of the C ABI: the layout of every struct and the declaration of every export
+// in this header. It changes whenever one of them does (the header test fails until it
+// is raised). A caller that loads the library at run time compares
+// `mograph_abi_version()` with this macro and refuses a library built for another
+// header, which would read its structs wrongly.
+#define MOGRAPH_ABI_VERSION 1
+
 // Result of every call that can fail. `MOGRAPH_STATUS_OK` is 0.
 typedef enum MographStatus {
   // Success.
@@ -214,6 +221,9 @@ extern "C" {
 // A static, NUL-terminated message for a status code (any integer: unknown codes get
 // "unknown mograph status code"). Never NULL; never free it.
 const char *mograph_error_message(int32_t code);
+
+// The `MOGRAPH_ABI_VERSION` this library was built with.
+uint32_t mograph_abi_version(void);
 
 // Version of this library, e.g. "0.1.0" (static, NUL-terminated).
 const char *mograph_version(void);

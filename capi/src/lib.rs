@@ -149,6 +149,19 @@ pub extern "C" fn mograph_error_message(code: i32) -> *const c_char {
     s.as_ptr()
 }
 
+/// Version of the C ABI: the layout of every struct and the declaration of every export
+/// in this header. It changes whenever one of them does (the header test fails until it
+/// is raised). A caller that loads the library at run time compares
+/// `mograph_abi_version()` with this macro and refuses a library built for another
+/// header, which would read its structs wrongly.
+pub const MOGRAPH_ABI_VERSION: u32 = 1;
+
+/// The `MOGRAPH_ABI_VERSION` this library was built with.
+#[no_mangle]
+pub extern "C" fn mograph_abi_version() -> u32 {
+    MOGRAPH_ABI_VERSION
+}
+
 /// Version of this library, e.g. "0.1.0" (static, NUL-terminated).
 #[no_mangle]
 pub extern "C" fn mograph_version() -> *const c_char {

@@ -324,6 +324,9 @@ int main(int argc, char **argv) {
   printf("mograph %s, handle %zu bytes (align %zu), storage %zu bytes\n", mograph_version(),
          mograph_blob_size(), mograph_blob_align(), sizeof(MographBlobStorage));
   CHECK(mograph_blob_size() <= sizeof(MographBlobStorage), "storage too small");
+  /* The library was built for this header: what a plugin checks when it loads one. */
+  CHECK(mograph_abi_version() == MOGRAPH_ABI_VERSION, "ABI %u, header %u",
+        (unsigned)mograph_abi_version(), (unsigned)MOGRAPH_ABI_VERSION);
 
   /* Error codes: every one has a message; unknown codes too. */
   for (int c = -1; c < 40; c++) {
