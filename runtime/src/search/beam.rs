@@ -865,6 +865,39 @@ mod tests {
     }
 
     #[test]
+    fn drop_twins_matches_a_brute_force_on_random_levels() {
+        let mut seed = 7u32;
+        let mut next = |m: u32| {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) % m
+        };
+        for _ in 0..200 {
+            let n = next(40) as usize;
+            let mut level = [Entry::default(); 40];
+            for (i, e) in level.iter_mut().enumerate().take(n) {
+                *e = entry(next(5), next(3), next(4) as f32 * 0.25, i as u32);
+            }
+            let original = level;
+            let kept = drop_twins(&mut level[..n]);
+            // Every state of the original appears once, with its cheapest cost.
+            for e in &original[..n] {
+                let same = |k: &&Entry| {
+                    (k.entry_frame, k.frames_before) == (e.entry_frame, e.frames_before)
+                };
+                let cheapest = original[..n]
+                    .iter()
+                    .filter(same)
+                    .map(|k| k.cost)
+                    .fold(f32::INFINITY, f32::min);
+                let mut found = level[..kept].iter().filter(same);
+                assert_eq!(found.next().map(|k| k.cost), Some(cheapest));
+                assert!(found.next().is_none(), "a state kept twice");
+            }
+            assert!(kept <= n);
+        }
+    }
+
+    #[test]
     fn drop_twins_on_no_twins_and_on_nothing() {
         let mut level = [entry(1, 0, 0.2, 0), entry(2, 0, 0.1, 1)];
         assert_eq!(drop_twins(&mut level), 2);
