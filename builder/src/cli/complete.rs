@@ -94,10 +94,13 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
     )?;
     if motions.is_empty() {
         anyhow::bail!(
-            "no path of {:.1} s (±{:.0}% speed) connects these poses within {} jumps; try more --jumps or another duration",
+            "no path of {:.1} s (±{:.0}% speed) connects these poses within {} jumps and a beam of {}; \
+             try more --jumps, a wider --beam (long completions between unrelated poses find \
+             more with 4000) or another duration",
             a.seconds,
             options.speed_tolerance * 100.0,
-            a.jumps
+            a.jumps,
+            a.beam
         );
     }
     for (i, m) in motions.iter().enumerate() {
