@@ -30,7 +30,7 @@ export class Mograph {
   constructor(x, blobBytes, wasmBytes) {
     // The struct offsets below are those of this C ABI version (capi/include/mograph.h).
     if (x.mograph_abi_version() !== ABI_VERSION) {
-      throw new Error(`mograph.wasm has C ABI ${x.mograph_abi_version()}, this wrapper expects ${ABI_VERSION}: rebuild it (scripts/build-wasm)`);
+      throw new Error(`mograph.wasm has C ABI ${x.mograph_abi_version()}, web/mograph.js was written for ${ABI_VERSION}: build both from one checkout (scripts/build-wasm)`);
     }
     this.x = x;
     this.wasmBytes = wasmBytes;

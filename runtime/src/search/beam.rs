@@ -471,8 +471,9 @@ pub fn search(
     Ok(written)
 }
 
-/// Sorts a level's entries by their state (node entered, frames played before it), cheapest
-/// first within a state, and keeps the cheapest of each state. Returns how many are kept.
+/// Sorts a level's entries by their state (frame entered, frames played before it), cheapest
+/// first within a state, and keeps the cheapest of each state; equally cheap twins are told
+/// apart by parent, so which one stays never depends on the sort. Returns how many are kept.
 fn drop_twins(level: &mut [Entry]) -> usize {
     sort_by(level, |a, b| {
         a.entry_frame
