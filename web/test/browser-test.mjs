@@ -141,6 +141,14 @@ try {
   });
   console.log(`browser-test: ${inked} drawn pixels on the canvas`);
   if (inked < 2000) fail(`canvas nearly blank (${inked} drawn pixels)`);
+  // A module built for another C ABI is refused before any struct is read.
+  const refused = await page.evaluate(async () => {
+    const { Mograph } = await import('./mograph.js');
+    try { new Mograph({ mograph_abi_version: () => 999 }, new Uint8Array(0), 0); return null; }
+    catch (e) { return String(e.message); }
+  });
+  if (!refused || !refused.includes('C ABI 999')) fail(`a module of another C ABI was not refused (${refused})`);
+  else console.log(`browser-test: a module of another C ABI is refused: ${refused}`);
   await page.screenshot({ path: path.join(web, 'screenshot.png') });
   if (errors.length) fail(`page errors: ${errors.join('; ')}`);
 } finally {
