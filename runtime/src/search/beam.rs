@@ -13,6 +13,9 @@
 //! the same number of frames played. From there both can only grow the same paths, so the
 //! dearer twin's are never better, yet paths that jump a few frames apart through the same
 //! takes make twins again and again and fill the beam with them (README, *How it works*).
+//! What is given up: with K > 1, a dearer twin's path could have been one of the K results
+//! if its earlier segments differ enough from the cheaper twin's path to pass the overlap
+//! rule; from the twins' frame on, the two would play the same frames.
 //!
 //! Work bound: at most `(J + 1) * Q` entries, each walking at most
 //! `max_frames / stride + 2` nodes and their edges, plus `|T|` end checks per entry.
