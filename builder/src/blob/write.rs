@@ -6,7 +6,7 @@ use mograph_runtime::blob::{
 };
 
 /// Collects sections and produces the final byte string.
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct BlobWriter {
     sections: Vec<(K, Vec<u8>)>,
 }
@@ -424,12 +424,16 @@ impl BlobContents<'_> {
             w.section(K::FLOOR_HEIGHT, f32s(&[y]));
         }
         let legs = leg_chains(self.joint_names, self.parents, self.positions);
-        if !legs.is_empty() {
+        // The slide prefixes go with the legs; zeros (a valid running sum) until the
+        // runtime can read them off the finished blob below.
+        let slide_slot = (!legs.is_empty()).then(|| {
             w.section(
                 K::LEG_CHAINS,
                 legs.iter().flat_map(|l| l.to_bytes()).collect(),
             );
-        }
+            w.section(K::NODE_SLIDE, vec![0; 4 * self.node_frames.len()]);
+            w.sections.len() - 1
+        });
         let (clusters, code_bits) = match self.index {
             Some(ix) => {
                 let bits = ix.code_bits;
@@ -474,6 +478,17 @@ impl BlobContents<'_> {
             arena: self.arena.iter().copied().collect(),
             sections: heapless::Vec::new(),
         };
+        let Some(slot) = slide_slot else {
+            return w.finish(header);
+        };
+        // The runtime's own pass over the finished blob's frames (quantized as the search
+        // reads them), so the stored prefixes and the search's partial segments agree.
+        let draft = w.clone().finish(header.clone())?;
+        let blob = mograph_runtime::blob::Blob::open(&draft)
+            .map_err(|e| anyhow::anyhow!("draft blob: {e}"))?;
+        let mut prefix = vec![0f32; self.node_frames.len()];
+        mograph_runtime::search::slide::node_prefixes(&blob, &mut prefix);
+        w.sections[slot].1 = f32s(&prefix);
         w.finish(header)
     }
 }

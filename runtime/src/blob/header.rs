@@ -66,6 +66,11 @@ impl SectionKind {
     /// so that all takes share one floor; absent when the takes keep their recorded
     /// heights. Query poses from other files belong on the same floor.
     pub const FLOOR_HEIGHT: Self = Self(25);
+    /// Per node: metres its legs' ankles slide from the first frame of its take to the
+    /// node's frame (`f32`, see [`search::slide`](crate::search::slide)); present exactly
+    /// when `LEG_CHAINS` is, so the completion's foot-slide term needs no pass over the
+    /// frames at query time.
+    pub const NODE_SLIDE: Self = Self(26);
 
     /// A short name for messages.
     pub fn name(self) -> &'static str {
@@ -95,6 +100,7 @@ impl SectionKind {
             23 => "transition_report",
             24 => "leg_chains",
             25 => "floor_height",
+            26 => "node_slide",
             _ => "unknown",
         }
     }

@@ -48,7 +48,8 @@ node_frames:u32;node_seq:u32;edge_offsets:u32;edge_targets:u32;edge_costs:f32;ed
 cluster_centres:u32;cluster_offsets:u32;cluster_members:u32;cluster_codes:u64xW(W=ceil(code_bits/64),low-word-first);itq_mean:f32;itq_proj:f32;\
 transition_net:mgtn1;transition_report:f32x5(windows,linear,float,int8,train_seconds);\
 rotations?:f32x3(root)+smallest3_u48(local);source_skeleton?:u32x6+24B/joint+f32x3/joint/extra_offset_set+u16x2/canonical+u16/animated+u16/take+strtab;\
-leg_chains?:u16x4(hip,knee,ankle,0)+f32(rest_height);floor_height?:f32";
+leg_chains?:u16x4(hip,knee,ankle,0)+f32(rest_height);floor_height?:f32;\
+node_slide?:f32(with leg_chains)";
 
 /// FNV-1a of [`SCHEMA`], computed at compile time.
 pub const SCHEMA_HASH: u32 = fnv1a(SCHEMA.as_bytes());

@@ -186,6 +186,7 @@ pub struct Blob<'a> {
     transition_net: Option<TransitionNet<'a>>,
     rotations: Option<RotationsView<'a>>,
     legs: Legs,
+    node_slide: LeSlice<'a, f32>,
     floor_height: Option<f32>,
     bytes: &'a [u8],
 }
@@ -319,6 +320,7 @@ impl<'a> Blob<'a> {
             transition_net: None,
             rotations: RotationsView::open(bytes, h)?,
             legs: Legs::default(),
+            node_slide: LeSlice::empty(),
             floor_height: None,
             header: header.clone(),
             bytes,
@@ -333,6 +335,7 @@ impl<'a> Blob<'a> {
         if let Some(l) = section(bytes, &blob.header, K::LEG_CHAINS) {
             blob.legs = Legs::parse(l, joints as usize, |j| blob.parents.get(j))?;
         }
+        blob.node_slide = blob.open_node_slide(nodes)?;
         if let Some(f) = section(bytes, &blob.header, K::FLOOR_HEIGHT) {
             let y = match f.len() {
                 4 => LeSlice::<f32>::new(f).get(0),
@@ -345,6 +348,45 @@ impl<'a> Blob<'a> {
             };
         }
         Ok(blob)
+    }
+
+    /// The slide prefixes: required with leg chains, refused without; per take they start
+    /// at 0 and never fall (a sum of slides), and every one is finite.
+    fn open_node_slide(&self, nodes: u64) -> Result<LeSlice<'a, f32>, BlobError> {
+        let listed = section(self.bytes, &self.header, K::NODE_SLIDE);
+        let bytes = match (listed, self.legs.is_empty()) {
+            (None, true) => return Ok(LeSlice::empty()),
+            (Some(_), true) => return Err(invalid(K::NODE_SLIDE, 0, "present without leg chains")),
+            (_, false) => required(
+                self.bytes,
+                &self.header,
+                K::NODE_SLIDE,
+                nodes.saturating_mul(4),
+            )?,
+        };
+        let slide = LeSlice::<f32>::new(bytes);
+        for s in 0..self.sequence_count() {
+            let Some(seq) = self.sequence(s) else {
+                continue;
+            };
+            let mut prev = 0.0f32;
+            for k in 0..seq.nodes {
+                let n = seq.first_node.saturating_add(k) as usize;
+                let v = slide.get(n).unwrap_or(f32::NAN);
+                if !v.is_finite() {
+                    return Err(invalid(K::NODE_SLIDE, n, "not finite"));
+                }
+                if (k == 0 && v != 0.0) || v < prev {
+                    return Err(invalid(
+                        K::NODE_SLIDE,
+                        n,
+                        "not a running sum from 0 over its take",
+                    ));
+                }
+                prev = v;
+            }
+        }
+        Ok(slide)
     }
 
     fn check_skeleton(&self) -> Result<(), BlobError> {
@@ -666,6 +708,13 @@ impl<'a> Blob<'a> {
     /// The leg chains foot locking uses (empty when the blob has none).
     pub fn legs(&self) -> &Legs {
         &self.legs
+    }
+
+    /// Metres node `n`'s legs slide from the first frame of its take to the node's frame
+    /// (see [`search::slide`](crate::search::slide)); `None` when the blob has no legs or
+    /// `n` is out of range.
+    pub fn node_slide(&self, n: u32) -> Option<f32> {
+        self.node_slide.get(n as usize)
     }
 
     /// Joints per pose.

@@ -23,7 +23,7 @@
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
 use super::heap::{finite_cost, push_lazy, sort_by, visit_ascending_by, Costed};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
-use super::slide::SlideCost;
+use super::slide::{self, SlideCost};
 use super::spread::{self, Scratch};
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, MAX_JOINTS};
@@ -239,11 +239,14 @@ pub fn search(
             if budget == 0 {
                 continue;
             }
-            let slide = match goal {
+            let slide_cost = match goal {
                 Goal::Reach { slide, .. } => slide,
                 Goal::Horizon(_) => None,
             };
-            let at_entry = slide.map_or(0.0, |c| c.slide.to_frame(blob, &seq, e.entry_frame));
+            let at_entry = match slide_cost {
+                Some(_) => slide::to_frame(blob, &seq, e.entry_frame),
+                None => 0.0,
+            };
             // Finishing in this take.
             match goal {
                 Goal::Reach {
@@ -277,7 +280,7 @@ pub fn search(
                                 e.cost
                                     + t.cost
                                     + duration_weight * miss
-                                    + slide.map_or(0.0, |c| {
+                                    + slide_cost.map_or(0.0, |c| {
                                         c.between(
                                             at_entry,
                                             c.at_targets.get(k).copied().unwrap_or(at_entry),
@@ -332,7 +335,7 @@ pub fn search(
                 let played = e
                     .frames_before
                     .saturating_add(nf.saturating_sub(e.entry_frame));
-                let slid = slide.map_or(0.0, |c| c.between(at_entry, c.slide.to_node(n)));
+                let slid = slide_cost.map_or(0.0, |c| c.between(at_entry, slide::to_node(blob, n)));
                 for (edge, target) in blob.transitions(n) {
                     // The bounds first: they drop most children before anything else is read.
                     if let Goal::Reach {

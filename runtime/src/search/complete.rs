@@ -5,7 +5,7 @@ use super::bound::{frames_to_targets, jumps_to_targets, Target};
 use super::heap::finite_cost;
 use super::plan::PathPlan;
 use super::pose_search::{check_pose, spread, PoseMatch, PoseSearchJob, SearchMode};
-use super::slide::{Slide, SlideCost};
+use super::slide::{self, SlideCost};
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::Blob;
 use crate::error::Error;
@@ -153,7 +153,6 @@ impl CompletionJob<'_, '_, '_> {
         p.take::<u32>(blob.nodes());
         p.take::<u8>(blob.sequence_count());
         if options.slide_weight > 0.0 {
-            p.take::<f32>(blob.nodes());
             p.take::<f32>(options.end_candidates as usize);
         }
         let search = PoseSearchJob::arena_bytes(options.search);
@@ -244,15 +243,13 @@ impl CompletionJob<'_, '_, '_> {
             dirty,
         );
         let slide = if o.slide_weight > 0.0 {
-            let slide = Slide::fill(blob, arena.take::<f32>(blob.nodes())?);
             let at = arena.take::<f32>(targets.len())?;
             for (a, t) in at.iter_mut().zip(targets) {
                 *a = blob
                     .sequence(t.seq as usize)
-                    .map_or(0.0, |seq| slide.to_frame(blob, &seq, t.frame));
+                    .map_or(0.0, |seq| slide::to_frame(blob, &seq, t.frame));
             }
             Some(SlideCost {
-                slide,
                 weight: o.slide_weight,
                 at_targets: at,
             })

@@ -8,9 +8,9 @@
 //! that a leg's ankle moves horizontally while within [`SLIDE_HEIGHT`] of its rest height
 //! and faster than [`SLIDE_SPEED`], over the frames each segment plays.
 //!
-//! One pass over the database per query fills a prefix per node (the slide from its take's
-//! first frame to the node's frame); a segment's slide is then two lookups plus at most a
-//! stride of frames at either end.
+//! The builder stores a prefix per node in the blob (`node_slide`: the slide from its
+//! take's first frame to the node's frame, filled by [`node_prefixes`]); a segment's slide
+//! is then two lookups plus at most a stride of frames at either end.
 
 use crate::blob::{Blob, SequenceRef, MAX_LEGS};
 
@@ -22,61 +22,55 @@ pub const SLIDE_HEIGHT: f32 = 0.025;
 /// contact speed, below which its lock holds the foot instead.
 pub const SLIDE_SPEED: f32 = 0.5;
 
-/// Per-node slide prefixes of one blob, over caller storage.
-#[derive(Debug)]
-pub struct Slide<'a> {
-    prefix: &'a [f32],
-}
-
-impl<'a> Slide<'a> {
-    /// Fills `prefix` (one per node of `blob`) and wraps it. A blob without legs slides 0.
-    pub fn fill(blob: &Blob, prefix: &'a mut [f32]) -> Slide<'a> {
-        prefix.fill(0.0);
-        if !blob.legs().is_empty() {
-            for s in 0..blob.sequence_count() {
-                let Some(seq) = blob.sequence(s) else {
-                    continue;
-                };
-                let mut acc = 0.0f32;
-                let mut at = seq.first_frame;
-                for k in 0..seq.nodes {
-                    let Some(n) = seq.first_node.checked_add(k) else {
-                        break;
-                    };
-                    let Some(f) = blob.node_frame(n) else { break };
-                    acc += frames_slide(blob, at, f);
-                    at = at.max(f);
-                    if let Some(p) = prefix.get_mut(n as usize) {
-                        *p = acc;
-                    }
-                }
+/// Fills `prefix` (one per node of `blob`) with what the blob's `node_slide` section
+/// holds: per take, the running sum of the slide from its first frame to each node's
+/// frame. The builder's; a blob without legs slides 0.
+pub fn node_prefixes(blob: &Blob, prefix: &mut [f32]) {
+    prefix.fill(0.0);
+    if blob.legs().is_empty() {
+        return;
+    }
+    for s in 0..blob.sequence_count() {
+        let Some(seq) = blob.sequence(s) else {
+            continue;
+        };
+        let mut acc = 0.0f32;
+        let mut at = seq.first_frame;
+        for k in 0..seq.nodes {
+            let Some(n) = seq.first_node.checked_add(k) else {
+                break;
+            };
+            let Some(f) = blob.node_frame(n) else { break };
+            acc += frames_slide(blob, at, f);
+            at = at.max(f);
+            if let Some(p) = prefix.get_mut(n as usize) {
+                *p = acc;
             }
         }
-        Slide { prefix }
     }
+}
 
-    /// Slide from the first frame of `seq` to `frame` (0 outside the take).
-    pub fn to_frame(&self, blob: &Blob, seq: &SequenceRef, frame: u32) -> f32 {
-        let Some(n) = blob.node_at_or_before(seq, frame) else {
-            return 0.0;
-        };
-        let base = self.prefix.get(n as usize).copied().unwrap_or(0.0);
-        let from = blob.node_frame(n).unwrap_or(frame);
-        base + frames_slide(blob, from, frame)
-    }
+/// Slide from the first frame of `seq` to `frame` (0 outside the take or without legs).
+pub fn to_frame(blob: &Blob, seq: &SequenceRef, frame: u32) -> f32 {
+    let Some(n) = blob.node_at_or_before(seq, frame) else {
+        return 0.0;
+    };
+    let Some(base) = blob.node_slide(n) else {
+        return 0.0;
+    };
+    let from = blob.node_frame(n).unwrap_or(frame);
+    base + frames_slide(blob, from, frame)
+}
 
-    /// Slide from the first frame of its take to node `n`'s frame.
-    pub fn to_node(&self, n: u32) -> f32 {
-        self.prefix.get(n as usize).copied().unwrap_or(0.0)
-    }
+/// Slide from the first frame of its take to node `n`'s frame (0 without legs).
+pub fn to_node(blob: &Blob, n: u32) -> f32 {
+    blob.node_slide(n).unwrap_or(0.0)
 }
 
 /// The foot-slide term of a completion's cost: `weight` per metre the played frames
 /// slide (see the module docs).
 #[derive(Debug)]
 pub struct SlideCost<'a> {
-    /// Per-node prefixes.
-    pub slide: Slide<'a>,
     /// Cost per metre.
     pub weight: f32,
     /// Slide from each target's take start to the target (same order as the targets).

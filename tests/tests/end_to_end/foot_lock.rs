@@ -105,8 +105,9 @@ fn corrupt_leg_chains_are_errors_and_a_blob_without_them_locks_nothing() {
     // on gives the same frames as off.
     let mut h3 = h.clone();
     for s in h3.sections.iter_mut() {
-        if s.kind == SectionKind::LEG_CHAINS {
-            s.kind = SectionKind(99);
+        // The slide prefixes go with the legs.
+        if s.kind == SectionKind::LEG_CHAINS || s.kind == SectionKind::NODE_SLIDE {
+            s.kind = SectionKind(99 + s.kind.0);
         }
     }
     let stripped = reassemble(&bytes, h3, start).unwrap();

@@ -1,7 +1,7 @@
 //! Every crash the fuzz targets (`fuzz/`) found, as a test. Each case reproduces the input
 //! the fuzzer minimized, on the fuzz seed blob (`fuzz/seeds/blob/cmu15.mgb`).
 
-use mograph_runtime::blob::{align_up, Header, PREFIX_LEN};
+use mograph_runtime::blob::{align_up, Header, PREFIX_LEN, SECTION_ALIGN};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PredictionJob, PredictionOptions, SearchMode,
@@ -213,17 +213,24 @@ fn zero_min_segment_never_gives_empty_segments() {
 /// The seed blob with its payload edited by `edit` (offsets relative to the payload start,
 /// the header given for section lookups), both checksums fixed up.
 fn payload_with(edit: impl FnOnce(&Header, usize, &mut Vec<u8>)) -> Vec<u8> {
-    let (mut h, start) = split(SEED);
+    let (h, start) = split(SEED);
     let mut payload = SEED[start..].to_vec();
     edit(&h, start, &mut payload);
-    h.payload_crc = crc32fast::hash(&payload);
-    let enc = postcard::to_allocvec(&h).unwrap();
-    let mut out = SEED[..start].to_vec();
-    out[12..16].copy_from_slice(&(enc.len() as u32).to_le_bytes());
-    out[16..20].copy_from_slice(&crc32fast::hash(&enc).to_le_bytes());
-    out[PREFIX_LEN..PREFIX_LEN + enc.len()].copy_from_slice(&enc);
-    out.extend_from_slice(&payload);
-    out
+    // The new payload CRC can take a byte more in the header than the old one: then the
+    // payload moves one alignment step on.
+    for shift in [0, SECTION_ALIGN] {
+        let mut moved = h.clone();
+        for s in moved.sections.iter_mut() {
+            s.offset += shift as u32;
+        }
+        let mut out = SEED[..start].to_vec();
+        out.resize(start + shift, 0);
+        out.extend_from_slice(&payload);
+        if let Some(b) = mograph_tests::reassemble(&out, moved, start + shift) {
+            return b;
+        }
+    }
+    panic!("the edited header does not fit")
 }
 
 /// mutated_blob crash-b9dbe700: one u16 written into the root section made a root
@@ -232,12 +239,13 @@ fn payload_with(edit: impl FnOnce(&Header, usize, &mut Vec<u8>)) -> Vec<u8> {
 /// have) and pose scales that reach past it are now refused by `Blob::open`.
 #[test]
 fn huge_root_positions_are_refused() {
-    // The fuzzer's two edits, exactly: a flipped payload byte and a u16 at element 2103 of
-    // the section at table index 38 % sections.
+    // The fuzzer's two edits: a flipped payload byte and a u16 at element 2103 of the
+    // section at table index 38 % sections, which was the root section when it ran (the
+    // seed has gained sections since, so the section is named here).
     let bytes = payload_with(|h, start, p| {
         let n = p.len();
         p[4278241535usize % n] ^= 51 | 1;
-        let s = h.sections[38 % h.sections.len()];
+        let s = *h.sections.iter().find(|s| s.kind.name() == "root").unwrap();
         let o = s.offset as usize - start + 2103 * 2;
         p[o..o + 2].copy_from_slice(&65398u16.to_le_bytes());
     });
