@@ -7,14 +7,9 @@ use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PredictionJob, PredictionOptions, SearchMode,
 };
 use mograph_runtime::{Arena, Blob};
+use mograph_tests::split;
 
 static SEED: &[u8] = include_bytes!("../../../fuzz/seeds/blob/cmu15.mgb");
-
-fn split(bytes: &[u8]) -> (Header, usize) {
-    let hl = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let header: Header = postcard::from_bytes(&bytes[PREFIX_LEN..PREFIX_LEN + hl]).unwrap();
-    (header, align_up(PREFIX_LEN + hl).unwrap())
-}
 
 /// The seed blob with its header edited by `edit`, both checksums fixed up.
 fn seed_with(edit: impl FnOnce(&mut Header)) -> Vec<u8> {
