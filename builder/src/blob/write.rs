@@ -6,7 +6,7 @@ use mograph_runtime::blob::{
 };
 
 /// Collects sections and produces the final byte string.
-#[derive(Clone, Default)]
+#[derive(Default)]
 pub struct BlobWriter {
     sections: Vec<(K, Vec<u8>)>,
 }
@@ -19,7 +19,7 @@ impl BlobWriter {
     }
 
     /// Lays out the sections after the header, fills in offsets and checksums.
-    pub fn finish(self, mut header: Header) -> anyhow::Result<Vec<u8>> {
+    pub fn finish(&self, mut header: Header) -> anyhow::Result<Vec<u8>> {
         anyhow::ensure!(
             self.sections.len() <= MAX_SECTIONS,
             "too many sections ({})",
@@ -483,7 +483,7 @@ impl BlobContents<'_> {
         };
         // The runtime's own pass over the finished blob's frames (quantized as the search
         // reads them), so the stored prefixes and the search's partial segments agree.
-        let draft = w.clone().finish(header.clone())?;
+        let draft = w.finish(header.clone())?;
         let blob = mograph_runtime::blob::Blob::open(&draft)
             .map_err(|e| anyhow::anyhow!("draft blob: {e}"))?;
         let mut prefix = vec![0f32; self.node_frames.len()];
