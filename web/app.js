@@ -41,6 +41,8 @@ function withJumps(options) {
   const j = $('jumps').value;
   return j === '' ? options : { ...options, max_jumps: +j };
 }
+// The completion's foot-slide weight (0, the default, reproduces the golden answers).
+function withSlide(options) { return { ...options, slide_weight: +$('slide').value }; }
 
 function updateLabels() {
   $('start-label').textContent = frameLabel(+$('start').value);
@@ -48,8 +50,9 @@ function updateLabels() {
   $('seconds-label').textContent = `${(+$('seconds').value).toFixed(1)} s = ${framesFor(+$('seconds').value)} frames`;
   $('knee').disabled = !$('lock').checked;
   $('lock-label').textContent = $('lock').checked ? 'foot lock on (default)' : 'feet as restored';
-  const golden = chosenK() === K && $('jumps').value === '';
-  $('k-label').textContent = golden ? 'as the golden queries' : `K = ${chosenK()}, J = ${$('jumps').value || '4 / 3'}`;
+  const golden = chosenK() === K && $('jumps').value === '' && +$('slide').value === 0;
+  const slide = +$('slide').value ? `, slide ${$('slide').value} per metre (completion)` : '';
+  $('k-label').textContent = golden ? 'as the golden queries' : `K = ${chosenK()}, J = ${$('jumps').value || '4 / 3'}${slide}`;
   if (!result) draw();
 }
 
@@ -175,10 +178,10 @@ function restoreSummary() {
 function runCompletion() {
   const s = +$('start').value, e = +$('end').value;
   const frames = framesFor(+$('seconds').value);
-  const options = withJumps(OPTIONS);
+  const options = withSlide(withJumps(OPTIONS));
   run('completion', frames, () => ({
     r: mg.complete(mg.pose(s), mg.pose(e), frames, chosenK(), options, restoreOptions()),
-    fields: { start_frame: s, end_frame: e, max_jumps: options.max_jumps, restore: restoreSummary() },
+    fields: { start_frame: s, end_frame: e, max_jumps: options.max_jumps, slide_weight: options.slide_weight, restore: restoreSummary() },
   }));
 }
 
@@ -211,7 +214,7 @@ async function main() {
   $('end').value = mg.sequences[3].first + 120;
   $('k').innerHTML = Array.from({ length: MAX_K }, (_, i) => `<option${i + 1 === K ? ' selected' : ''}>${i + 1}</option>`).join('');
   $('jumps').innerHTML += Array.from({ length: MAX_J + 1 }, (_, j) => `<option value="${j}">${j}</option>`).join('');
-  for (const id of ['start', 'end', 'seconds', 'lock', 'knee', 'k', 'jumps']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
+  for (const id of ['start', 'end', 'seconds', 'lock', 'knee', 'slide', 'k', 'jumps']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
   $('which').addEventListener('change', () => { startedAt = performance.now(); });
   $('complete').addEventListener('click', runCompletion);
   $('predict').addEventListener('click', runPrediction);

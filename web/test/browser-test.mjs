@@ -3,9 +3,9 @@
 // the page's answer equals the golden (native) one — segments exact, costs and restored
 // positions bit for bit (and so within the golden tolerance); then the same for Predict
 // against the golden `predict_frames` query (ten database frames ending at the start
-// pose); that the results row's K and J reach the runtime; that unticking the foot lock
-// changes the restored feet and not the paths; that the canvas shows drawn frames, and
-// saves web/screenshot.png.
+// pose); that the results row's K and J and the foot-slide weight reach the runtime;
+// that unticking the foot lock changes the restored feet and not the paths; that the
+// canvas shows drawn frames, and saves web/screenshot.png.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -108,6 +108,19 @@ try {
   await custom('#complete', 8, 6, 4, 'complete, results row');
   await custom('#complete', 8, 1, 1, 'complete, results row');
   await set({ k: 3, jumps: '' });
+
+  // The foot-slide weight reaches the runtime: the term only adds to a path's cost, so
+  // the best path costs more than the golden one's unless it slides not at all.
+  await set({ slide: '1' });
+  const slid = await click('#complete');
+  if (slid) {
+    const base = q.answer.paths[0].cost;
+    if (slid.slide_weight !== 1) fail(`slide-weighted completion ran with slide_weight ${slid.slide_weight}`);
+    if (!slid.paths.length) fail('slide-weighted completion found no path');
+    else if (!(slid.paths[0].cost > base + tol.cost)) fail(`slide weight 1: best cost ${slid.paths[0].cost}, golden ${base}`);
+    else console.log(`browser-test: complete, slide weight 1: ${slid.paths.length} results, best cost ${slid.paths[0].cost} (golden ${base})`);
+  }
+  await set({ slide: '0' });
 
   // Feet as restored first: the lock runs after the search, so the paths are the golden
   // ones, and the restored feet are not (the golden answer is locked).
