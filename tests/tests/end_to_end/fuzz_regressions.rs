@@ -1,7 +1,7 @@
 //! Every crash the fuzz targets (`fuzz/`) found, as a test. Each case reproduces the input
 //! the fuzzer minimized, on the fuzz seed blob (`fuzz/seeds/blob/cmu15.mgb`).
 
-use mograph_runtime::blob::{align_up, Header, PREFIX_LEN, SECTION_ALIGN};
+use mograph_runtime::blob::{Header, SECTION_ALIGN};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PredictionJob, PredictionOptions, SearchMode,
@@ -11,18 +11,36 @@ use mograph_tests::split;
 
 static SEED: &[u8] = include_bytes!("../../../fuzz/seeds/blob/cmu15.mgb");
 
-/// The seed blob with its header edited by `edit`, both checksums fixed up.
-fn seed_with(edit: impl FnOnce(&mut Header)) -> Vec<u8> {
+/// The seed blob with its header edited by `header` and its payload by `payload` (offsets
+/// relative to the payload start, the header given for section lookups), both checksums
+/// fixed up. When the edited header needs more room (a new payload CRC or count can take
+/// a byte more), the payload moves one alignment step on.
+fn seed_edited(
+    header: impl FnOnce(&mut Header),
+    payload: impl FnOnce(&Header, usize, &mut Vec<u8>),
+) -> Vec<u8> {
     let (mut h, start) = split(SEED);
-    edit(&mut h);
-    h.payload_crc = crc32fast::hash(&SEED[start..]);
-    let enc = postcard::to_allocvec(&h).unwrap();
-    assert!(align_up(PREFIX_LEN + enc.len()).unwrap() <= start);
-    let mut out = SEED.to_vec();
-    out[12..16].copy_from_slice(&(enc.len() as u32).to_le_bytes());
-    out[16..20].copy_from_slice(&crc32fast::hash(&enc).to_le_bytes());
-    out[PREFIX_LEN..PREFIX_LEN + enc.len()].copy_from_slice(&enc);
-    out
+    header(&mut h);
+    let mut bytes = SEED[start..].to_vec();
+    payload(&h, start, &mut bytes);
+    for shift in [0, SECTION_ALIGN] {
+        let mut moved = h.clone();
+        for s in moved.sections.iter_mut() {
+            s.offset += shift as u32;
+        }
+        let mut out = SEED[..start].to_vec();
+        out.resize(start + shift, 0);
+        out.extend_from_slice(&bytes);
+        if let Some(b) = mograph_tests::reassemble(&out, moved, start + shift) {
+            return b;
+        }
+    }
+    panic!("the edited header does not fit")
+}
+
+/// The seed blob with its header edited by `edit`.
+fn seed_with(edit: impl FnOnce(&mut Header)) -> Vec<u8> {
+    seed_edited(edit, |_, _, _| {})
 }
 
 fn pose(blob: &Blob, f: usize) -> Vec<[f32; 3]> {
@@ -205,27 +223,9 @@ fn zero_min_segment_never_gives_empty_segments() {
     assert!(found > 0);
 }
 
-/// The seed blob with its payload edited by `edit` (offsets relative to the payload start,
-/// the header given for section lookups), both checksums fixed up.
+/// The seed blob with its payload edited by `edit` (see [`seed_edited`]).
 fn payload_with(edit: impl FnOnce(&Header, usize, &mut Vec<u8>)) -> Vec<u8> {
-    let (h, start) = split(SEED);
-    let mut payload = SEED[start..].to_vec();
-    edit(&h, start, &mut payload);
-    // The new payload CRC can take a byte more in the header than the old one: then the
-    // payload moves one alignment step on.
-    for shift in [0, SECTION_ALIGN] {
-        let mut moved = h.clone();
-        for s in moved.sections.iter_mut() {
-            s.offset += shift as u32;
-        }
-        let mut out = SEED[..start].to_vec();
-        out.resize(start + shift, 0);
-        out.extend_from_slice(&payload);
-        if let Some(b) = mograph_tests::reassemble(&out, moved, start + shift) {
-            return b;
-        }
-    }
-    panic!("the edited header does not fit")
+    seed_edited(|_| {}, edit)
 }
 
 /// mutated_blob crash-b9dbe700: one u16 written into the root section made a root
