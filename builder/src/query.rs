@@ -92,6 +92,23 @@ pub struct Motion {
     pub translations: Option<Vec<[f32; 3]>>,
 }
 
+impl Motion {
+    /// One line for the terminal: "cost 0.363, 1 jump, 119 database frames retimed to 121".
+    pub fn summary(&self, frames_out: u32) -> String {
+        format!(
+            "cost {:.3}, {}, {} database frames retimed to {frames_out}",
+            self.plan.cost,
+            jumps_text(self.plan.jumps()),
+            self.plan.frames()
+        )
+    }
+}
+
+/// "1 jump", "2 jumps".
+pub fn jumps_text(jumps: u32) -> String {
+    format!("{jumps} jump{}", if jumps == 1 { "" } else { "s" })
+}
+
 /// Local rotations of frame `r.frame` of a file on the blob's source skeleton (at the
 /// blob's rate), or `None` when the blob has no rotations or the file another skeleton.
 pub fn load_rotations(blob: &Blob, r: &FrameRef) -> Option<Vec<[f32; 4]>> {
@@ -295,4 +312,14 @@ pub fn predict_with(
         last_rotations,
         None,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn one_jump_is_singular() {
+        assert_eq!(super::jumps_text(0), "0 jumps");
+        assert_eq!(super::jumps_text(1), "1 jump");
+        assert_eq!(super::jumps_text(2), "2 jumps");
+    }
 }

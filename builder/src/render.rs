@@ -45,7 +45,7 @@ impl<'a> Clip<'a> {
             caption += &format!(": cost {c:.2}");
         }
         if let Some(j) = jumps {
-            caption += &format!(", {j} jump{}", if j == 1 { "" } else { "s" });
+            caption += &format!(", {}", crate::query::jumps_text(j));
         }
         Clip { frames, caption }
     }

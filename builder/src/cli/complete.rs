@@ -104,14 +104,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         );
     }
     for (i, m) in motions.iter().enumerate() {
-        println!(
-            "result {}: cost {:.3}, {} jumps, {} database frames retimed to {}",
-            i + 1,
-            m.plan.cost,
-            m.plan.jumps(),
-            m.plan.frames(),
-            frames
-        );
+        println!("result {}: {}", i + 1, m.summary(frames));
     }
     let doc = output::to_json(
         &blob,

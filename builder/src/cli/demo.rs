@@ -99,13 +99,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         done.len()
     );
     for (i, m) in done.iter().enumerate() {
-        println!(
-            "  result {}: cost {:.3}, {} jumps, {} database frames retimed to {frames}",
-            i + 1,
-            m.plan.cost,
-            m.plan.jumps(),
-            m.plan.frames()
-        );
+        println!("  result {}: {}", i + 1, m.summary(frames));
     }
     let doc = output::to_json(
         &blob,
