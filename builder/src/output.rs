@@ -133,11 +133,7 @@ pub fn to_json(blob: &Blob, query: QueryJson, motions: &[Motion]) -> OutputJson 
 
 /// Writes `doc` to `path` as `.json` or `.csv` (atomically).
 pub fn write(path: &Path, doc: &OutputJson) -> anyhow::Result<()> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = extension(path);
     let bytes = match ext.as_str() {
         "json" => serde_json::to_vec(doc)?,
         "csv" => {
@@ -166,6 +162,54 @@ pub fn write(path: &Path, doc: &OutputJson) -> anyhow::Result<()> {
     crate::atomic::write(path, &bytes)
 }
 
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+fn no_rotations(path: &Path) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{}: BVH output needs joint rotations, and this graph has none (rebuild it with \
+         `mograph build --rotations` from sources that share one hierarchy), or write .json or .csv",
+        path.display()
+    )
+}
+
+/// Checks, before a query runs, that [`write_results`] can write this kind of file for
+/// this blob, so a wrong `--out` fails at once rather than after the search.
+pub fn check_out(path: Option<&Path>, blob: &Blob) -> anyhow::Result<()> {
+    let Some(path) = path else { return Ok(()) };
+    match extension(path).as_str() {
+        "json" | "csv" => Ok(()),
+        "bvh" if blob.rotations().is_some() => Ok(()),
+        "bvh" => Err(no_rotations(path)),
+        _ => bail!(
+            "{}: unknown output format (use .json, .csv or .bvh)",
+            path.display()
+        ),
+    }
+}
+
+/// [`write_results`] to `path` and names the files written; without a path, says that
+/// nothing was written.
+pub fn write_or_say(
+    path: Option<&Path>,
+    blob: &Blob,
+    doc: &OutputJson,
+    motions: &[Motion],
+) -> anyhow::Result<()> {
+    let Some(path) = path else {
+        println!("no --out given: nothing written");
+        return Ok(());
+    };
+    for p in write_results(path, blob, doc, motions)? {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
 /// Writes `doc` like [`write`], or for `.bvh` one file per result on the blob's source
 /// skeleton: the best to `path`, result `r` (1-based, r > 1) to `STEM-r.bvh` beside it.
 /// Returns the files written.
@@ -175,21 +219,13 @@ pub fn write_results(
     doc: &OutputJson,
     motions: &[Motion],
 ) -> anyhow::Result<Vec<std::path::PathBuf>> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = extension(path);
     if ext != "bvh" {
         write(path, doc)?;
         return Ok(vec![path.to_path_buf()]);
     }
     let Some(rot) = blob.rotations() else {
-        bail!(
-            "{}: BVH output needs joint rotations, and this graph has none (rebuild it with \
-             `mograph build --rotations` from sources that share one hierarchy), or write .json or .csv",
-            path.display()
-        );
+        return Err(no_rotations(path));
     };
     let mut written = Vec::new();
     for (r, m) in motions.iter().enumerate() {

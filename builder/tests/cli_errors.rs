@@ -185,6 +185,37 @@ fn queries_with_bad_graphs_and_poses() {
         ]);
     }
     assert!(!Path::new(&out).exists());
+    // An output the command cannot write is refused before the poses are even read
+    // (these are the 17-joint poses the 3-joint graph refuses above).
+    let pose = f.at("take.bvh", 10);
+    for (cmd, pose_flag) in [("complete", "--from"), ("predict", "--history")] {
+        let mut args = vec![cmd, "--graph", &g, pose_flag, &pose, "--seconds", "1"];
+        if cmd == "complete" {
+            args.extend(["--to", &pose]);
+        }
+        let txt = f.p("res.txt");
+        let e = fails_cleanly(&[&args[..], &["--out", &txt]].concat());
+        assert!(e.contains("unknown output format"), "{e}");
+    }
+    // BVH from a graph without rotations is refused, naming what is missing.
+    let plain = f.p("plain.mgb");
+    let take = f.p("take.bvh");
+    let built = mograph(&["build", &take, "--no-rotations", "--out", &plain]);
+    assert!(built.status.success(), "{built:?}");
+    let e = fails_cleanly(&[
+        "complete",
+        "--graph",
+        &plain,
+        "--from",
+        &pose,
+        "--to",
+        &pose,
+        "--seconds",
+        "1",
+        "--out",
+        &f.p("res.bvh"),
+    ]);
+    assert!(e.contains("needs joint rotations"), "{e}");
 }
 
 #[test]

@@ -76,6 +76,27 @@ fn demo_writes_its_results_and_previews() {
         assert!(run.status.success(), "{extra:?}: {run:?}");
         std::fs::read_to_string(path).unwrap()
     };
+    // Without --out the results are summarized and nothing is written.
+    let before = std::fs::read_dir(&out).unwrap().count();
+    let run = Command::new(env!("CARGO_BIN_EXE_mograph"))
+        .args(["complete", "--graph"])
+        .arg(out.join("demo.mgb"))
+        .args([
+            "--from",
+            &format!("{take}@62"),
+            "--to",
+            &format!("{take}@182"),
+        ])
+        .args(["--seconds", "4", "-k", "2"])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{run:?}");
+    assert!(
+        said.contains("result 1: cost ") && said.contains("nothing written"),
+        "{said}"
+    );
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), before);
     let plain = bvh("plain.bvh", &[]);
     let locked = bvh("locked.bvh", &["--lock-rotations"]);
     assert!(plain.starts_with("HIERARCHY") && locked.starts_with("HIERARCHY"));

@@ -1,4 +1,4 @@
-//! `mograph complete --graph G --from FILE@FRAME --to FILE@FRAME --seconds S -k K --out OUT`
+//! `mograph complete --graph G --from FILE@FRAME --to FILE@FRAME --seconds S -k K [--out OUT]`
 
 use crate::cli::inspect::read_blob;
 use crate::cli::RestoreArgs;
@@ -42,8 +42,9 @@ pub struct CompleteArgs {
     #[arg(long, default_value_t = 0.0)]
     pub slide_weight: f32,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
+    /// Without it the results are only summarized on the terminal.
     #[arg(long, short)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
     /// How results are restored (transition, foot lock).
     // Last: clap lists the flattened flags under their own heading.
     #[command(flatten)]
@@ -64,6 +65,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
     anyhow::ensure!((1..=1000).contains(&a.k), "-k must be 1..=1000");
     let bytes = read_blob(&a.graph)?;
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+    output::check_out(a.out.as_deref(), &blob)?;
     let frames = frames_for(a.seconds, blob.fps())?;
     let start = query::load_frames(&a.from, &blob, 1)?;
     let end = query::load_frames(&a.to, &blob, 1)?;
@@ -94,7 +96,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
     )?;
     if motions.is_empty() {
         anyhow::bail!(
-            "no path of {:.1} s (±{:.0}% speed) connects these poses within {} jumps and a beam of {}; \
+            "no path of {} s (±{:.0}% speed) connects these poses within {} jumps and a beam of {}; \
              try more --jumps, a wider --beam (long completions between unrelated poses find \
              more with 4000) or another duration",
             a.seconds,
@@ -116,8 +118,5 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         },
         &motions,
     );
-    for p in output::write_results(&a.out, &blob, &doc, &motions)? {
-        println!("wrote {}", p.display());
-    }
-    Ok(())
+    output::write_or_say(a.out.as_deref(), &blob, &doc, &motions)
 }

@@ -1,4 +1,4 @@
-//! `mograph predict --graph G --history FILE@FRAME --seconds S -k K --out OUT`
+//! `mograph predict --graph G --history FILE@FRAME --seconds S -k K [--out OUT]`
 
 use crate::cli::complete::frames_for;
 use crate::cli::inspect::read_blob;
@@ -35,8 +35,9 @@ pub struct PredictArgs {
     #[arg(long)]
     pub exact: bool,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
+    /// Without it the results are only summarized on the terminal.
     #[arg(long, short)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
     /// How results are restored (transition, foot lock).
     // Last: clap lists the flattened flags under their own heading.
     #[command(flatten)]
@@ -52,6 +53,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
     );
     let bytes = read_blob(&a.graph)?;
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+    output::check_out(a.out.as_deref(), &blob)?;
     let horizon = frames_for(a.seconds, blob.fps())? - 1;
     let history = query::load_frames(&a.history, &blob, a.observed)?;
     let options = PredictionOptions {
@@ -76,7 +78,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
     )?;
     anyhow::ensure!(
         !motions.is_empty(),
-        "no future of {:.1} s found from this history",
+        "no future of {} s found from this history",
         a.seconds
     );
     println!(
@@ -85,6 +87,13 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         horizon,
         a.k
     );
+    const SHOWN: usize = 10;
+    for (i, m) in motions.iter().take(SHOWN).enumerate() {
+        println!("future {}: {}", i + 1, m.summary(horizon + 1));
+    }
+    if motions.len() > SHOWN {
+        println!("({} more)", motions.len() - SHOWN);
+    }
     let j = blob.joints();
     let doc = output::to_json(
         &blob,
@@ -96,8 +105,5 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
         },
         &motions,
     );
-    for p in output::write_results(&a.out, &blob, &doc, &motions)? {
-        println!("wrote {}", p.display());
-    }
-    Ok(())
+    output::write_or_say(a.out.as_deref(), &blob, &doc, &motions)
 }
