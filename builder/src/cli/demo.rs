@@ -29,7 +29,8 @@ pub struct DemoArgs {
 /// The bundled CMU data: next to the source tree, or `./data/cmu` when run elsewhere.
 pub fn bundled_data() -> PathBuf {
     let here = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../data/cmu");
-    if here.exists() {
+    // Canonical, so take names in the results read `.../data/cmu/x.bvh`, not `builder/..`.
+    if let Ok(here) = here.canonicalize() {
         here
     } else {
         PathBuf::from("data/cmu")
