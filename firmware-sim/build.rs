@@ -99,7 +99,7 @@ fn restore(r: &mograph_golden::RestoreOpts) -> String {
     format!(
         "RestoreOptions {{ blend: {}, smooth_sigma: {}, smooth_radius: {}, transition: Transition::{:?}, \
          foot_lock: {}, contact_height: {}, contact_speed: {}, lock_blend: {}, lock_radius: {}, \
-         foot_lock_rotations: false, knee_rate: {} }}",
+         foot_lock_rotations: false, knee_rate: {}, place_end: {} }}",
         r.blend,
         f(r.smooth_sigma),
         r.smooth_radius,
@@ -109,7 +109,8 @@ fn restore(r: &mograph_golden::RestoreOpts) -> String {
         f(r.contact_speed),
         r.lock_blend,
         f(r.lock_radius),
-        f(r.knee_rate)
+        f(r.knee_rate),
+        r.place_end
     )
 }
 
@@ -158,7 +159,7 @@ fn golden_code(g: &Golden, blob: &Blob) -> (String, usize) {
                      options: CompletionOptions {{ max_jumps: {}, beam: {}, start_candidates: {}, \
                      end_candidates: {}, candidate_pool: {}, search: {}, speed_tolerance: {}, \
                      min_segment: {}, max_overlap: {}, duration_weight: {}, finished: {}, \
-                     slide_weight: {} }}, \
+                     slide_weight: {}, placement_weight: {} }}, \
                      restore: {} }},",
                     o.max_jumps,
                     o.beam,
@@ -172,6 +173,7 @@ fn golden_code(g: &Golden, blob: &Blob) -> (String, usize) {
                     f(o.duration_weight),
                     o.finished,
                     f(o.slide_weight),
+                    f(o.placement_weight),
                     restore(r)
                 )
                 .unwrap();

@@ -12,10 +12,10 @@ export const STATUS = {
   14: 'checksum mismatch', 15: 'schema', 16: 'sections', 17: 'count', 18: 'invalid value',
   20: 'arena too small', 21: 'output too small', 22: 'bad pose', 23: 'bad option', 24: 'no index',
 };
-const ABI_VERSION = 1; // MOGRAPH_ABI_VERSION in capi/include/mograph.h
+const ABI_VERSION = 2; // MOGRAPH_ABI_VERSION in capi/include/mograph.h
 const PATH_BYTES = 136; // MographPath: 16 segments of (first, last) u32, count u32, cost f32
-// MographRestoreOptions (capi/include/mograph.h): 11 words; the two the page sets.
-const RESTORE_BYTES = 44, FOOT_LOCK_AT = 16, KNEE_RATE_AT = 40;
+// MographRestoreOptions (capi/include/mograph.h): 12 words; the three the page sets.
+const RESTORE_BYTES = 48, FOOT_LOCK_AT = 16, KNEE_RATE_AT = 40, PLACE_END_AT = 44;
 
 export class Mograph {
   static async load(wasmUrl, blobUrl) {
@@ -118,7 +118,8 @@ export class Mograph {
 
   /**
    * Writes restore options: the runtime's defaults (mograph_restore_options_default), with
-   * `r.foot_lock` (bool) and `r.knee_rate` (rad/s, Infinity for no limit) when given.
+   * `r.foot_lock` (bool), `r.knee_rate` (rad/s, Infinity for no limit) and `r.place_end`
+   * (bool: end where the end pose stands) when given.
    */
   putRestore(r = {}) {
     const at = this.alloc(RESTORE_BYTES);
@@ -130,6 +131,7 @@ export class Mograph {
     }
     if (r.foot_lock !== undefined) dv.setUint32(at + FOOT_LOCK_AT, r.foot_lock ? 1 : 0, true);
     if (r.knee_rate !== undefined) dv.setFloat32(at + KNEE_RATE_AT, r.knee_rate, true);
+    if (r.place_end !== undefined) dv.setUint32(at + PLACE_END_AT, r.place_end ? 1 : 0, true);
     return at;
   }
 
@@ -202,7 +204,7 @@ export class Mograph {
         ['u', o.candidate_pool], ['u', o.search.kind === 'hashed' ? 1 : 0],
         ['u', o.search.probes || 0], ['u', o.search.rerank || 0], ['f', o.speed_tolerance],
         ['u', o.min_segment], ['f', o.max_overlap], ['f', o.duration_weight], ['u', o.finished],
-        ['f', o.slide_weight || 0],
+        ['f', o.slide_weight || 0], ['f', o.placement_weight || 0],
       ]);
       const arenaBytes = x.mograph_completion_arena_bytes(this.h, opts) >>> 0;
       const arena = this.alloc(arenaBytes);

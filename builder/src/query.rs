@@ -104,6 +104,16 @@ impl Motion {
     }
 }
 
+/// The search's placement weight the CLI uses with `--place-end` unless told otherwise
+/// (cost per metre a path would land from the end pose; README, *Ending where the end pose
+/// stands*).
+pub const PLACEMENT_WEIGHT: f32 = 1.0;
+
+/// The placement weight for `--place-end` and an optional `--placement-weight`.
+pub fn placement_weight(place_end: bool, given: Option<f32>) -> f32 {
+    given.unwrap_or(if place_end { PLACEMENT_WEIGHT } else { 0.0 })
+}
+
 /// "1 jump", "2 jumps".
 pub fn jumps_text(jumps: u32) -> String {
     format!("{jumps} jump{}", if jumps == 1 { "" } else { "s" })

@@ -19,7 +19,7 @@
 // is raised). A caller that loads the library at run time compares
 // `mograph_abi_version()` with this macro and refuses a library built for another
 // header, which would read its structs wrongly.
-#define MOGRAPH_ABI_VERSION 1
+#define MOGRAPH_ABI_VERSION 2
 
 // Result of every call that can fail. `MOGRAPH_STATUS_OK` is 0.
 typedef enum MographStatus {
@@ -118,7 +118,7 @@ typedef struct MographPath {
   float cost;
 } MographPath;
 
-// Options of a completion. Every field is 4 bytes (56 bytes in all, no padding); start
+// Options of a completion. Every field is 4 bytes (60 bytes in all, no padding); start
 // from [`mograph_completion_options_default`], so fields added at the end get their
 // defaults.
 typedef struct MographCompletionOptions {
@@ -147,6 +147,10 @@ typedef struct MographCompletionOptions {
   // Cost per metre of foot slide in the frames a path plays (finite, >= 0; 0 ignores
   // it).
   float slide_weight;
+  // Cost per metre that a path's last frame lands from the end pose as given (finite,
+  // at least 0; 0 ignores where a path ends). Pair it with
+  // `MographRestoreOptions::place_end = 1`.
+  float placement_weight;
 } MographCompletionOptions;
 
 // Options of a prediction. Every field is 4 bytes (48 bytes in all, no padding); start
@@ -206,6 +210,10 @@ typedef struct MographRestoreOptions {
   // Fastest (rad/s) the lock may turn a knee away from its animated bend (default 2;
   // the rotation lock turns at most 1). INFINITY for no limit; must be above 0.
   float knee_rate;
+  // 1 meets a completion's end pose where it stands and the way it faces, bending the
+  // whole motion towards it; 0 (the default) meets its posture where the motion
+  // arrives. Both restores take it; prediction has no end pose.
+  uint32_t place_end;
 } MographRestoreOptions;
 
 // Caller-side storage that always fits a [`MographBlob`] (checked at compile time).

@@ -154,7 +154,7 @@ pub extern "C" fn mograph_error_message(code: i32) -> *const c_char {
 /// is raised). A caller that loads the library at run time compares
 /// `mograph_abi_version()` with this macro and refuses a library built for another
 /// header, which would read its structs wrongly.
-pub const MOGRAPH_ABI_VERSION: u32 = 1;
+pub const MOGRAPH_ABI_VERSION: u32 = 2;
 
 /// The `MOGRAPH_ABI_VERSION` this library was built with.
 #[no_mangle]
@@ -705,7 +705,7 @@ pub unsafe extern "C" fn mograph_path_frames(p: *const MographPath) -> u32 {
 // ---------------------------------------------------------------------------------------
 // Completion
 
-/// Options of a completion. Every field is 4 bytes (56 bytes in all, no padding); start
+/// Options of a completion. Every field is 4 bytes (60 bytes in all, no padding); start
 /// from [`mograph_completion_options_default`], so fields added at the end get their
 /// defaults.
 #[repr(C)]
@@ -736,10 +736,14 @@ pub struct MographCompletionOptions {
     /// Cost per metre of foot slide in the frames a path plays (finite, >= 0; 0 ignores
     /// it).
     pub slide_weight: f32,
+    /// Cost per metre that a path's last frame lands from the end pose as given (finite,
+    /// at least 0; 0 ignores where a path ends). Pair it with
+    /// `MographRestoreOptions::place_end = 1`.
+    pub placement_weight: f32,
 }
 
-// The size the doc comment states (14 four-byte words; `search` is three of them).
-const _: () = assert!(size_of::<MographCompletionOptions>() == 56);
+// The size the doc comment states (15 four-byte words; `search` is three of them).
+const _: () = assert!(size_of::<MographCompletionOptions>() == 60);
 
 impl MographCompletionOptions {
     fn from_runtime(o: &CompletionOptions) -> Self {
@@ -756,6 +760,7 @@ impl MographCompletionOptions {
             duration_weight: o.duration_weight,
             finished: o.finished,
             slide_weight: o.slide_weight,
+            placement_weight: o.placement_weight,
         }
     }
     fn to_runtime(self) -> Result<CompletionOptions, MographStatus> {
@@ -773,6 +778,7 @@ impl MographCompletionOptions {
             duration_weight: self.duration_weight,
             finished: self.finished,
             slide_weight: self.slide_weight,
+            placement_weight: self.placement_weight,
         })
     }
 }
@@ -1040,6 +1046,10 @@ pub struct MographRestoreOptions {
     /// Fastest (rad/s) the lock may turn a knee away from its animated bend (default 2;
     /// the rotation lock turns at most 1). INFINITY for no limit; must be above 0.
     pub knee_rate: f32,
+    /// 1 meets a completion's end pose where it stands and the way it faces, bending the
+    /// whole motion towards it; 0 (the default) meets its posture where the motion
+    /// arrives. Both restores take it; prediction has no end pose.
+    pub place_end: u32,
 }
 
 impl MographRestoreOptions {
@@ -1060,6 +1070,7 @@ impl MographRestoreOptions {
             lock_radius: o.lock_radius,
             foot_lock_rotations: o.foot_lock_rotations as u32,
             knee_rate: o.knee_rate,
+            place_end: o.place_end as u32,
         }
     }
     fn to_runtime(self) -> Result<RestoreOptions, MographStatus> {
@@ -1089,6 +1100,11 @@ impl MographRestoreOptions {
                 _ => return Err(bad),
             },
             knee_rate: self.knee_rate,
+            place_end: match self.place_end {
+                0 => false,
+                1 => true,
+                _ => return Err(bad),
+            },
         })
     }
 }

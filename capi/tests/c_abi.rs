@@ -105,7 +105,7 @@ fn flatten(g: &Golden) -> String {
                 let _ = writeln!(s, "completion {name} {frames} {k}");
                 let _ = writeln!(
                     s,
-                    "options {} {} {} {} {} {} {:e} {} {:e} {:e} {} {:e}",
+                    "options {} {} {} {} {} {} {:e} {} {:e} {:e} {} {:e} {:e}",
                     o.max_jumps,
                     o.beam,
                     o.start_candidates,
@@ -117,11 +117,12 @@ fn flatten(g: &Golden) -> String {
                     o.max_overlap,
                     o.duration_weight,
                     o.finished,
-                    o.slide_weight
+                    o.slide_weight,
+                    o.placement_weight
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e}",
+                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e} {}",
                     r.blend,
                     r.smooth_sigma,
                     r.smooth_radius,
@@ -131,7 +132,8 @@ fn flatten(g: &Golden) -> String {
                     r.contact_speed,
                     r.lock_blend,
                     r.lock_radius,
-                    r.knee_rate
+                    r.knee_rate,
+                    r.place_end as u32
                 );
                 s.push_str("start");
                 floats(&mut s, start);
@@ -169,7 +171,7 @@ fn flatten(g: &Golden) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e}",
+                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e} {}",
                     r.blend,
                     r.smooth_sigma,
                     r.smooth_radius,
@@ -179,7 +181,8 @@ fn flatten(g: &Golden) -> String {
                     r.contact_speed,
                     r.lock_blend,
                     r.lock_radius,
-                    r.knee_rate
+                    r.knee_rate,
+                    r.place_end as u32
                 );
                 s.push_str("history");
                 floats(&mut s, history);

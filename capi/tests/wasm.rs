@@ -251,6 +251,7 @@ fn restore(
         f(r.lock_radius),
         0, // foot_lock_rotations: golden queries restore positions only
         f(r.knee_rate),
+        r.place_end as u32,
     ]);
     let n = frames as usize * joints * 3;
     let out = w.alloc(n * 4);
@@ -370,6 +371,7 @@ fn run_in_wasm(w: &mut Wasm, blob: u32, joints: usize, q: &Query) -> Query {
                 f(o.duration_weight),
                 o.finished,
                 f(o.slide_weight),
+                f(o.placement_weight),
             ]);
             *arena_bytes = w
                 .call(

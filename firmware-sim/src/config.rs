@@ -46,6 +46,7 @@ pub const fn completion_options() -> CompletionOptions {
         duration_weight: 1.0,
         finished: 1024,
         slide_weight: 0.0,
+        placement_weight: 0.0,
     }
 }
 

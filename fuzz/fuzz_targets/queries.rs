@@ -28,6 +28,7 @@ struct CompletionSpec {
     duration_weight: F,
     finished: N,
     slide_weight: F,
+    placement_weight: F,
     /// Use the defaults for everything but the search mode (most queries then run deep).
     default: bool,
 }
@@ -56,6 +57,7 @@ impl CompletionSpec {
             duration_weight: self.duration_weight.get(),
             finished: self.finished.u32(&[0, 1, 4096, 1 << 20, (1 << 20) + 1]),
             slide_weight: self.slide_weight.get(),
+            placement_weight: self.placement_weight.get(),
         }
     }
 }

@@ -270,6 +270,7 @@ pub struct RestoreSpec {
     knee_rate: F,
     default: bool,
     lock_rotations: bool,
+    place_end: bool,
 }
 
 impl RestoreSpec {
@@ -278,6 +279,7 @@ impl RestoreSpec {
         if self.default {
             return RestoreOptions {
                 foot_lock_rotations: self.lock_rotations,
+                place_end: self.place_end,
                 ..RestoreOptions::default()
             };
         }
@@ -292,6 +294,7 @@ impl RestoreSpec {
             },
             foot_lock_rotations: self.lock_rotations,
             knee_rate: self.knee_rate.get(),
+            place_end: self.place_end,
             ..RestoreOptions::default()
         }
     }

@@ -66,7 +66,7 @@ fn queries_do_not_allocate() {
     assert_eq!(n, 0, "pose search allocated");
     assert_eq!(r.unwrap(), 10);
 
-    let complete = |slide_weight, plans: &mut [PathPlan], arena: &mut [u8]| {
+    let complete = |(slide_weight, placement_weight), plans: &mut [PathPlan], arena: &mut [u8]| {
         CompletionJob {
             blob: &blob,
             start: &start,
@@ -75,16 +75,21 @@ fn queries_do_not_allocate() {
             options: CompletionOptions {
                 search: SearchMode::Exact,
                 slide_weight,
+                placement_weight,
                 ..Default::default()
             },
             out: plans,
         }
         .run(&mut Arena::new(arena))
     };
-    // Without and with the foot-slide term, whose prefixes come from the arena too.
-    for slide_weight in [0.0, 0.5] {
-        let (r, n) = allocations(|| complete(slide_weight, &mut plans, &mut arena));
-        assert_eq!(n, 0, "completion (slide weight {slide_weight}) allocated");
+    // Plain, with the foot-slide term and with the placement term, whose per-target and
+    // per-entry data come from the arena too.
+    for weights in [(0.0, 0.0), (0.5, 0.0), (0.0, 1.0)] {
+        let (r, n) = allocations(|| complete(weights, &mut plans, &mut arena));
+        assert_eq!(
+            n, 0,
+            "completion (slide, placement weights {weights:?}) allocated"
+        );
         assert!(r.unwrap() > 0);
     }
 
@@ -100,6 +105,22 @@ fn queries_do_not_allocate() {
         .run(&mut Arena::new(&mut arena))
     });
     assert_eq!(n, 0, "restore allocated");
+    r.unwrap();
+    let (r, n) = allocations(|| {
+        RestoreJob {
+            blob: &blob,
+            plan: &plans[0],
+            start: &start,
+            end: Some(&end),
+            options: RestoreOptions {
+                place_end: true,
+                ..Default::default()
+            },
+            out: &mut frames,
+        }
+        .run(&mut Arena::new(&mut arena))
+    });
+    assert_eq!(n, 0, "restore with the end placed allocated");
     r.unwrap();
 
     let options = PredictionOptions {
@@ -121,7 +142,7 @@ fn queries_do_not_allocate() {
 
     // A too-small arena is an error, not a panic, and still allocates nothing.
     let mut tiny = [0u8; 64];
-    let (r, n) = allocations(|| complete(0.0, &mut plans, &mut tiny));
+    let (r, n) = allocations(|| complete((0.0, 0.0), &mut plans, &mut tiny));
     assert_eq!(n, 0);
     assert!(matches!(
         r,
@@ -165,8 +186,9 @@ fn rotation_restore_does_not_allocate() {
         .unwrap();
     let need = RotationRestoreJob::arena_bytes(&blob, plans[0].frames() as usize, 121);
     let mut exact_arena = vec![0u8; need];
-    // Without and with the rotations' foot lock (which takes its scratch from the arena).
-    for lock in [false, true] {
+    // Without and with the rotations' foot lock (which takes its scratch from the arena),
+    // and with the end placed.
+    for (lock, place_end) in [(false, false), (true, false), (false, true)] {
         let (r, n) = allocations(|| {
             RotationRestoreJob {
                 blob: &blob,
@@ -177,6 +199,7 @@ fn rotation_restore_does_not_allocate() {
                 end_rotations: None,
                 options: RestoreOptions {
                     foot_lock_rotations: lock,
+                    place_end,
                     ..Default::default()
                 },
                 out_rotations: &mut rot,
@@ -186,7 +209,7 @@ fn rotation_restore_does_not_allocate() {
         });
         assert_eq!(
             n, 0,
-            "rotation restore allocated (rotations locked: {lock})"
+            "rotation restore allocated (rotations locked: {lock}, end placed: {place_end})"
         );
         r.unwrap();
     }

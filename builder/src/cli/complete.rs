@@ -5,6 +5,7 @@ use crate::cli::RestoreArgs;
 use crate::output::{self, QueryJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
+use mograph_runtime::restore::RestoreOptions;
 use mograph_runtime::search::{CompletionOptions, SearchMode};
 use mograph_runtime::Blob;
 use std::path::PathBuf;
@@ -41,6 +42,15 @@ pub struct CompleteArgs {
     /// "Foot slide in the search".
     #[arg(long, default_value_t = 0.0)]
     pub slide_weight: f32,
+    /// Meet the end pose where it stands and the way it faces (the file's own placement),
+    /// bending the whole motion onto it; by default its posture is met where the motion
+    /// arrives.
+    #[arg(long)]
+    pub place_end: bool,
+    /// Cost per metre that a path would land from the end pose as given (default 1 with
+    /// `--place-end`, else 0).
+    #[arg(long)]
+    pub placement_weight: Option<f32>,
     /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
     /// Without it the results are only summarized on the terminal.
     #[arg(long, short)]
@@ -78,6 +88,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
             SearchMode::DEFAULT_HASHED
         },
         slide_weight: a.slide_weight,
+        placement_weight: query::placement_weight(a.place_end, a.placement_weight),
         ..Default::default()
     };
     // Rotations of the query poses, when their files are on the blob's source skeleton.
@@ -90,7 +101,10 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         frames,
         a.k,
         options,
-        a.restore.options(),
+        RestoreOptions {
+            place_end: a.place_end,
+            ..a.restore.options()
+        },
         start_rot.as_deref(),
         end_rot.as_deref(),
     )?;

@@ -99,6 +99,14 @@ pub struct EvalArgs {
     /// Completion: the search's cost per metre of foot slide in the frames a path plays.
     #[arg(long, default_value_t = 0.0)]
     pub slide_weight: f32,
+    /// Completion: meet the end pose where it stands, bending the graph's results onto it
+    /// (`RestoreOptions::place_end`), with the search preferring paths that land near it.
+    #[arg(long)]
+    pub place_end: bool,
+    /// Completion: the search's cost per metre that a path would land from the end pose
+    /// (`CompletionOptions::placement_weight`; default: the CLI's with `--place-end`, else 0).
+    #[arg(long)]
+    pub placement_weight: Option<f32>,
     /// Completion and prediction: the foot lock of the graph's results (`--no-foot-lock`
     /// for the before/after comparison of issue 6).
     // Last: clap lists the flattened flags under their own heading.
@@ -109,7 +117,10 @@ pub struct EvalArgs {
 impl EvalArgs {
     /// Restore options for the graph's results: the runtime's, with the foot-lock flags.
     fn restore_options(&self) -> mograph_runtime::restore::RestoreOptions {
-        self.lock.apply(Default::default())
+        self.lock.apply(mograph_runtime::restore::RestoreOptions {
+            place_end: self.place_end,
+            ..Default::default()
+        })
     }
 }
 
@@ -303,6 +314,10 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     foot_height: 0.025,
                     restore: a.restore_options(),
                     slide_weight: a.slide_weight,
+                    placement_weight: crate::query::placement_weight(
+                        a.place_end,
+                        a.placement_weight,
+                    ),
                 },
                 net.as_deref(),
             )

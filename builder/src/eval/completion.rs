@@ -41,6 +41,8 @@ pub struct CompletionProtocol {
     pub restore: RestoreOptions,
     /// The search's foot-slide weight (`CompletionOptions::slide_weight`).
     pub slide_weight: f32,
+    /// The search's placement weight (`CompletionOptions::placement_weight`).
+    pub placement_weight: f32,
 }
 
 const ROOT: usize = 0;
@@ -50,6 +52,20 @@ const RIGHT_HIP: usize = 1;
 const FEET: [usize; 2] = [3, 6];
 /// The knee-speed column's quantile: the foot lock's rare snaps, not the typical knee.
 const KNEE_QUANTILE: f64 = 0.999;
+
+/// RMS over the joints of the horizontal distance between two poses as they stand (no
+/// alignment): how far from the asked end pose a motion really ends.
+fn floor_offset(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| {
+            let (dx, dz) = ((p[0] - q[0]) as f64, (p[2] - q[2]) as f64);
+            dx * dx + dz * dz
+        })
+        .sum();
+    (sum / a.len().max(1) as f64).sqrt()
+}
 
 /// The network alone from `a` to `b` over `frames` frames (both ends included): its window's
 /// context is `a` and `b` held (or the given frames before `a`), its `missing` frames are
@@ -143,6 +159,7 @@ pub fn evaluate(
     let mut gap_notes = Vec::new();
     let options = CompletionOptions {
         slide_weight: p.slide_weight,
+        placement_weight: p.placement_weight,
         ..Default::default()
     };
     for (gi, &n) in p.gaps.iter().enumerate() {
@@ -272,7 +289,7 @@ pub fn evaluate(
     let mocap_knee = quantile(&mut mocap_knees, KNEE_QUANTILE) as f64;
     report.set("mocap", &["knee_speed_p999"], mocap_knee);
 
-    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m, knee p99.9 = 99.9th percentile of the knee angle's speed rad/s):\n\n| length | pairs | method | scored (= graph found) | foot skating | jerk | jerk / mocap | discontinuity | start error | end error | knee p99.9 |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    md += "\nLong completion between held-out start and end poses (foot skating m/s, jerk m/s³, discontinuity = mean joint acceleration at junctions m/s², start / end error m (the end's after floor alignment), end offset = RMS distance on the floor between the last frame and the end pose as given m, knee p99.9 = 99.9th percentile of the knee angle's speed rad/s):\n\n| length | pairs | method | scored (= graph found) | foot skating | jerk | jerk / mocap | discontinuity | start error | end error | end offset | knee p99.9 |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     let long_methods = [methods[0], methods[1], methods[2], "held_out_mocap"];
     let long_labels = [
         labels[0],
@@ -284,6 +301,7 @@ pub fn evaluate(
     let long_opts = CompletionOptions {
         max_jumps: p.long_jumps,
         slide_weight: p.slide_weight,
+        placement_weight: p.placement_weight,
         ..Default::default()
     };
     for &sec in &p.seconds {
@@ -308,7 +326,7 @@ pub fn evaluate(
         let bar = crate::progress::bar(pairs.len() as u64, &format!("long completion {sec} s"));
         // Per method (graph, linear interpolation, network, the pair's own held-out frames):
         // the scores and the knee speeds.
-        type LongRow = Option<([[f64; 5]; 4], [Vec<f32>; 4])>;
+        type LongRow = Option<([[f64; 6]; 4], [Vec<f32>; 4])>;
         let rows: Vec<anyhow::Result<LongRow>> = pairs
             .par_iter()
             .map(|&(s, e)| {
@@ -339,6 +357,7 @@ pub fn evaluate(
                         },
                         mpjpe(&m[..j], a),
                         pose_distance(&m[(len - 1) * j..], b) as f64,
+                        floor_offset(&m[(len - 1) * j..], b),
                     ]
                 };
                 // Junctions: jump points of the plan, mapped through the retiming.
@@ -360,14 +379,14 @@ pub fn evaluate(
                         let m = net_motion(net, a, b, j, len, &mut arena)?;
                         (score(&m, &[]), knees(&m))
                     }
-                    None => ([f64::NAN; 5], Vec::new()),
+                    None => ([f64::NAN; 6], Vec::new()),
                 };
                 // Natural pairs have a truth: the take's own frames from start to end.
                 let (ms, mk) = if natural {
                     let truth = &pos[s * j..(e + 1) * j];
                     (score(truth, &[]), knees(truth))
                 } else {
-                    ([f64::NAN; 5], Vec::new())
+                    ([f64::NAN; 6], Vec::new())
                 };
                 Ok(Some((
                     [gs, ls, ts, ms],
@@ -377,7 +396,7 @@ pub fn evaluate(
             .collect();
         bar.finish_and_clear();
         let rows: Vec<LongRow> = rows.into_iter().collect::<anyhow::Result<_>>()?;
-        let ok: Vec<&[[f64; 5]; 4]> = rows.iter().flatten().map(|r| &r.0).collect();
+        let ok: Vec<&[[f64; 6]; 4]> = rows.iter().flatten().map(|r| &r.0).collect();
         let key = format!("{sec}s");
         let mode = if natural { "natural" } else { "random" };
         for m in 0..4 {
@@ -402,6 +421,7 @@ pub fn evaluate(
                 "discontinuity",
                 "start_error",
                 "end_error",
+                "end_offset",
             ];
             for (c, name) in names.iter().enumerate() {
                 report.set(long_methods[m], &[&key, name], mean(c));
@@ -425,7 +445,7 @@ pub fn evaluate(
                 found as f64 / pairs.len() as f64,
             );
             md += &format!(
-                "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {sec} s | {} {mode} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 pairs.len(),
                 long_labels[m],
                 ok.len(),
@@ -436,17 +456,18 @@ pub fn evaluate(
                 cell(mean(2), 1),
                 cell(mean(3), 3),
                 cell(mean(4), 3),
+                cell(mean(5), 2),
                 cell(knee, 1)
             );
         }
         if net.is_none() {
             md += &format!(
-                "| {sec} s | | transition network alone | no network given | | | | | | | |\n"
+                "| {sec} s | | transition network alone | no network given | | | | | | | | |\n"
             );
         }
     }
     md += &format!(
-        "\nBaselines are scored on the pairs the graph found; `held-out mocap` is the truth of a natural pair, the take's own frames from its start pose to its end pose (no row for random pairs). Held-out mocap reference (all held-out frames): foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s², knee p99.9 {:.1} rad/s. Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}{}.\n",
+        "\nBaselines are scored on the pairs the graph found; `held-out mocap` is the truth of a natural pair, the take's own frames from its start pose to its end pose (no row for random pairs). Held-out mocap reference (all held-out frames): foot skating {:.3} m/s, jerk {:.1} m/s³, mean joint acceleration {:.1} m/s², knee p99.9 {:.1} rad/s. Pairs: `natural` = start and end the length apart in one held-out take, `random` = any two held-out frames (used when no held-out take is that long). Feet = ankles, low when within {} m of their rest height (5th percentile of training ankle heights); long completion allows {} jumps. Graph results restored with foot locking {}{}{}.\n",
         mocap_skate,
         mocap_jerk,
         mocap_acc,
@@ -458,6 +479,11 @@ pub fn evaluate(
             format!("; the graph's search (gap filling too) charges {} per metre of foot slide (`slide_weight`, README \"Foot slide in the search\")", p.slide_weight)
         } else {
             String::new()
+        },
+        if p.restore.place_end {
+            format!("; results end where the end pose stands (`place_end`; the search charges {} per metre a path would land from it, `placement_weight`, README \"Ending where the end pose stands\")", p.placement_weight)
+        } else {
+            String::new()
         }
     );
     report.note("gap_windows", gap_notes.join("; "));
@@ -466,6 +492,8 @@ pub fn evaluate(
     report.note("foot_height", p.foot_height);
     report.note("foot_lock", p.restore.foot_lock);
     report.note("slide_weight", p.slide_weight);
+    report.note("place_end", p.restore.place_end);
+    report.note("placement_weight", p.placement_weight);
     report.note("transition_network", net.is_some());
     report.markdown = md;
     Ok(report)

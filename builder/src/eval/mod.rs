@@ -417,6 +417,7 @@ mod tests {
                 foot_height: 0.025,
                 restore: Default::default(),
                 slide_weight: 0.0,
+                placement_weight: 0.0,
             },
             None,
         )
@@ -438,6 +439,9 @@ mod tests {
             assert!(get(&c, &["held_out_mocap", "1s", "start_error"]) < 1e-6);
             assert!(get(&c, &["held_out_mocap", "1s", "end_error"]) < 1e-3);
             assert!(get(&c, &["held_out_mocap", "1s", "jerk"]) > 0.1);
+            // Linear interpolation and the truth end on the end pose as it stands.
+            assert!(get(&c, &["linear_interpolation", "1s", "end_offset"]) < 1e-4);
+            assert!(get(&c, &["held_out_mocap", "1s", "end_offset"]) < 1e-4);
         }
         assert!(c
             .markdown

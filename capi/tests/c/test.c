@@ -184,6 +184,7 @@ static void run_completion(const MographBlob *blob, size_t pose_len) {
   o.duration_weight = read_f();
   o.finished = (uint32_t)read_u();
   o.slide_weight = read_f();
+  o.placement_weight = read_f();
   expect_word("restore");
   MographRestoreOptions r;
   r.blend = (uint32_t)read_u();
@@ -196,6 +197,7 @@ static void run_completion(const MographBlob *blob, size_t pose_len) {
   r.lock_blend = (uint32_t)read_u();
   r.lock_radius = read_f();
   r.knee_rate = read_f();
+  r.place_end = (uint32_t)read_u();
   r.foot_lock_rotations = 0; /* golden queries restore positions only */
   expect_word("start");
   float *start = read_floats(pose_len);
@@ -265,6 +267,7 @@ static void run_prediction(const MographBlob *blob, size_t pose_len) {
   r.lock_blend = (uint32_t)read_u();
   r.lock_radius = read_f();
   r.knee_rate = read_f();
+  r.place_end = (uint32_t)read_u();
   r.foot_lock_rotations = 0; /* golden queries restore positions only */
   expect_word("history");
   size_t history_len = observed * pose_len;

@@ -17,7 +17,9 @@
 //! 6. Meet the requested start and end poses exactly: their offsets fade out over the
 //!    first and last `blend` frames. Without an end pose (prediction) the start offset's
 //!    part relative to the root is instead kept for the whole motion, turned with its
-//!    heading: the observed pose's own way of standing carries on.
+//!    heading: the observed pose's own way of standing carries on. The end is met up to a
+//!    floor transform (where the motion arrives), or with [`RestoreOptions::place_end`]
+//!    where it stands: the whole motion is first bent onto it (`warp.rs`).
 //! 7. Foot locking (`feet.rs`): feet that are down and slow are held at one horizontal
 //!    position through each contact, the correction blended in and out, legs fixed by
 //!    two-bone IK (on by default; [`RestoreOptions::foot_lock`], needs the blob's leg chains).
@@ -32,6 +34,7 @@ use crate::transition::TransitionNet;
 
 pub(crate) mod feet;
 pub(crate) mod segments;
+pub(crate) mod warp;
 use segments::{smoothstep, SegmentWalk};
 
 /// How a jump's transition clip is made.
@@ -83,6 +86,11 @@ pub struct RestoreOptions {
     /// rotation lock turns at most 1 rad/s (the smaller of the two is used). Infinite
     /// turns the limit off; must be above 0.
     pub knee_rate: f32,
+    /// Meet the end pose where it stands and the way it faces, not only its posture: the
+    /// whole motion is bent towards it (`warp.rs`), turned about the start's root and
+    /// shifted a little more each frame. Off by default: the end pose is then met up to
+    /// a floor transform, placed where and facing where the motion arrives.
+    pub place_end: bool,
 }
 
 impl Default for RestoreOptions {
@@ -99,6 +107,7 @@ impl Default for RestoreOptions {
             lock_radius: 0.2,
             foot_lock_rotations: false,
             knee_rate: feet::KNEE_RATE,
+            place_end: false,
         }
     }
 }
@@ -398,15 +407,40 @@ impl RestoreJob<'_, '_, '_> {
             }
         }
 
-        // 6: exact start and end (the end up to a floor transform), then bone lengths.
+        // 6: exact start and end (the end up to a floor transform, or bent onto it with
+        // `place_end`), then bone lengths.
         let fade_len = blend.min(frames / 2).max(1);
         let out = &mut *self.out;
         if self.end.is_none() {
             carry_start_offset(self.start, out, j, frames);
         }
-        let start_delta = delta(self.start, out.get(..j).unwrap_or(&[]));
         let last = frames.saturating_sub(1);
+        if let (true, Some(e)) = (self.options.place_end, self.end) {
+            let arrived = out
+                .get(last.saturating_mul(j)..frames.saturating_mul(j))
+                .unwrap_or(&[]);
+            let root_at = |i: usize| out.get(at(i, j, 0)).copied().unwrap_or([0.0; 3]);
+            let arrived_root = arrived.first().copied().unwrap_or([0.0; 3]);
+            let bend = warp::EndBend::new(frames, root_at, arrived, e, arrived_root);
+            let mut walk = bend.walk();
+            for i in 0..frames {
+                let frame = out
+                    .get_mut(at(i, j, 0)..at(i.saturating_add(1), j, 0))
+                    .unwrap_or(&mut []);
+                let map = walk.step(i, frame.first().copied().unwrap_or([0.0; 3]));
+                for p in frame.iter_mut() {
+                    *p = map.apply(*p);
+                }
+            }
+        }
+        let start_delta = delta(self.start, out.get(..j).unwrap_or(&[]));
         let end_delta = match self.end {
+            Some(e) if self.options.place_end => {
+                let arrived = out
+                    .get(last.saturating_mul(j)..frames.saturating_mul(j))
+                    .unwrap_or(&[]);
+                Some(delta(e, arrived))
+            }
             Some(e) => {
                 let arrived = out
                     .get(last.saturating_mul(j)..frames.saturating_mul(j))

@@ -46,6 +46,7 @@ use crate::blob::{Blob, RotationsView, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::align;
 use crate::restore::segments::{bridging_net, next_frame, smoothstep, SegmentWalk};
+use crate::restore::warp::EndBend;
 use crate::restore::RestoreOptions;
 use crate::search::plan::PathPlan;
 use crate::search::pose_search::check_pose;
@@ -328,7 +329,41 @@ impl RotationRestoreJob<'_, '_, '_> {
         let mut end_shift = [0.0f32; 3];
         // The floor transform that places the end pose where the motion arrives.
         let mut end_turn: Option<Quat> = None;
-        if let Some(e) = self.end {
+        if let (true, Some(e)) = (self.options.place_end, self.end) {
+            // Bent onto the end pose as the position restore bends its frames (`warp.rs`),
+            // here on the root's translation and rotation, which carry the whole body.
+            let root_at = |i: usize| {
+                self.out_translations
+                    .get(at(i, slots, 0))
+                    .copied()
+                    .unwrap_or([0.0; 3])
+            };
+            let got = arrived.get(..j).unwrap_or(&[]);
+            let bend = EndBend::new(frames, root_at, got, e, root_at(last));
+            let mut walk = bend.walk();
+            let mut map = None;
+            for i in 0..frames {
+                let Some(r) = self.out_translations.get_mut(at(i, slots, 0)) else {
+                    continue;
+                };
+                let m = walk.step(i, *r);
+                *r = m.apply(*r);
+                if let Some(q) = self.out_rotations.get_mut(at(i, s, 0)) {
+                    *q = quat::normalize(quat::mul(quat::yaw(bend.turn(i)), *q));
+                }
+                map = Some(m);
+            }
+            // The end pose is now met as given: what is left is its posture.
+            end_turn = Some(quat::IDENTITY);
+            let at_end = got.first().copied().unwrap_or([0.0; 3]);
+            let at_end = map.map_or(at_end, |m| m.apply(at_end));
+            let want = e.first().copied().unwrap_or(at_end);
+            end_shift = [
+                want[0] - at_end[0],
+                want[1] - at_end[1],
+                want[2] - at_end[2],
+            ];
+        } else if let Some(e) = self.end {
             let got = arrived.get(..j).unwrap_or(&[]);
             let t = align(e, got);
             end_turn = Some(quat::yaw(t.yaw.angle()));

@@ -22,6 +22,7 @@
 
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
 use super::heap::{finite_cost, push_lazy, sort_by, visit_ascending_by, Costed};
+use super::placement::{self, PlacementCost};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
 use super::slide::{self, SlideCost};
 use super::spread::{self, Scratch};
@@ -92,6 +93,10 @@ pub enum Goal<'t> {
         duration_weight: f32,
         /// Foot-slide cost, when asked for.
         slide: Option<&'t SlideCost<'t>>,
+        /// Placement cost (where the path ends on the floor), when asked for; the
+        /// search then takes `(J + 1) * Q` packed transforms from the arena
+        /// ([`placement_arena`]).
+        placement: Option<&'t PlacementCost<'t>>,
     },
     /// After exactly this many frames, anywhere.
     Horizon(u32),
@@ -178,6 +183,16 @@ impl BeamParams {
     }
 }
 
+/// Arena bytes [`search`] takes on top of [`BeamParams::arena`] when its goal has a
+/// placement cost: one packed floor transform per entry.
+pub fn placement_arena(p: &BeamParams, plan: &mut ArenaPlan) {
+    plan.take::<placement::Packed>(
+        (p.max_jumps as usize)
+            .saturating_add(1)
+            .saturating_mul(p.beam as usize),
+    );
+}
+
 /// Runs the beam from `starts` (level 0) and writes the best diverse paths into `out`.
 /// Returns how many were written.
 pub fn search(
@@ -203,6 +218,16 @@ pub fn search(
     let done = arena.take::<Done>(heaps.saturating_mul(cap))?;
     let mut level_len = [0usize; MAX_JUMPS + 1];
     let mut done_len = [0usize; MAX_JUMPS + 1];
+    let place_cost = match goal {
+        Goal::Reach { placement, .. } => placement,
+        Goal::Horizon(_) => None,
+    };
+    // Where each entry's segment is placed, by the entry's slot (see `placement`).
+    let placed: &mut [placement::Packed] = match place_cost {
+        Some(_) => arena.take::<placement::Packed>(levels.saturating_mul(q))?,
+        None => &mut [],
+    };
+    let joints = blob.joints();
 
     // Level 0: the start candidates (the Q cheapest).
     if let Some(l0) = entries.get_mut(..q) {
@@ -247,6 +272,23 @@ pub fn search(
                 Some(_) => slide::to_frame(blob, &seq, e.entry_frame),
                 None => 0.0,
             };
+            let transform = place_cost.map(|c| {
+                let parent = match j {
+                    0 => None,
+                    _ => placed
+                        .get(
+                            j.saturating_sub(1)
+                                .saturating_mul(q)
+                                .saturating_add(e.parent as usize),
+                        )
+                        .map(|p| placement::unpack(*p)),
+                };
+                let t = c.entry_transform(blob, e, parent);
+                if let Some(slot) = placed.get_mut(j.saturating_mul(q).saturating_add(i)) {
+                    *slot = placement::pack(t);
+                }
+                t
+            });
             // Finishing in this take.
             match goal {
                 Goal::Reach {
@@ -285,7 +327,11 @@ pub fn search(
                                             at_entry,
                                             c.at_targets.get(k).copied().unwrap_or(at_entry),
                                         )
-                                    }),
+                                    })
+                                    + match (place_cost, &transform) {
+                                        (Some(c), Some(t)) => c.at_target(t, k, joints),
+                                        _ => 0.0,
+                                    },
                             ),
                         };
                         push_done(done, &mut done_len, cap, if per_level { j } else { 0 }, d);

@@ -3,6 +3,7 @@
 use super::beam::{self, BeamParams, Entry, Goal};
 use super::bound::{frames_to_targets, jumps_to_targets, Target};
 use super::heap::finite_cost;
+use super::placement::PlacementCost;
 use super::plan::PathPlan;
 use super::pose_search::{check_pose, spread, PoseMatch, PoseSearchJob, SearchMode};
 use super::slide::{self, SlideCost};
@@ -41,6 +42,12 @@ pub struct CompletionOptions {
     /// Cost per metre of foot slide in the frames a path plays (see [`super::slide`]):
     /// 0 ignores it.
     pub slide_weight: f32,
+    /// Cost per metre that a path's last frame lands from the end pose as given (RMS over
+    /// the joints, on the floor; see [`super::placement`]): paths that end where the end
+    /// pose stands and facing its way are preferred, for a restore with
+    /// [`place_end`](crate::restore::RestoreOptions::place_end). 0 ignores where a path
+    /// ends (the end pose is then met up to a floor transform).
+    pub placement_weight: f32,
 }
 
 impl Default for CompletionOptions {
@@ -58,6 +65,7 @@ impl Default for CompletionOptions {
             duration_weight: 1.0,
             finished: 4096,
             slide_weight: 0.0,
+            placement_weight: 0.0,
         }
     }
 }
@@ -98,6 +106,11 @@ impl CompletionOptions {
         if !(self.slide_weight.is_finite() && self.slide_weight >= 0.0) {
             return Err(Error::BadOption {
                 what: "slide_weight must be finite and >= 0",
+            });
+        }
+        if !(self.placement_weight.is_finite() && self.placement_weight >= 0.0) {
+            return Err(Error::BadOption {
+                what: "placement_weight must be finite and >= 0",
             });
         }
         Ok(())
@@ -155,9 +168,15 @@ impl CompletionJob<'_, '_, '_> {
         if options.slide_weight > 0.0 {
             p.take::<f32>(options.end_candidates as usize);
         }
+        if options.placement_weight > 0.0 {
+            p.take::<[f32; 3]>((options.end_candidates as usize).saturating_mul(blob.joints()));
+        }
         let search = PoseSearchJob::arena_bytes(options.search);
         let mut total = p;
         options.beam_params().arena(&mut total);
+        if options.placement_weight > 0.0 {
+            beam::placement_arena(&options.beam_params(), &mut total);
+        }
         total.bytes().saturating_add(search.saturating_mul(2))
     }
 
@@ -256,6 +275,22 @@ impl CompletionJob<'_, '_, '_> {
         } else {
             None
         };
+        let placement = if o.placement_weight > 0.0 {
+            let j = blob.joints();
+            let poses = arena.take::<[f32; 3]>(targets.len().saturating_mul(j))?;
+            for (chunk, t) in poses.chunks_exact_mut(j.max(1)).zip(targets) {
+                blob.pose(t.frame as usize, chunk)
+                    .ok_or(Error::BadOption { what: "frame" })?;
+            }
+            Some(PlacementCost {
+                weight: o.placement_weight,
+                start: self.start,
+                end: self.end,
+                target_poses: poses,
+            })
+        } else {
+            None
+        };
         let goal = Goal::Reach {
             targets,
             dist,
@@ -265,6 +300,7 @@ impl CompletionJob<'_, '_, '_> {
             max_frames,
             duration_weight: o.duration_weight,
             slide: slide.as_ref(),
+            placement: placement.as_ref(),
         };
         beam::search(
             blob,

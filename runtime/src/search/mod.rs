@@ -9,6 +9,7 @@ pub mod beam;
 pub mod bound;
 pub mod complete;
 mod heap;
+pub mod placement;
 pub mod plan;
 pub mod pose_search;
 pub mod predict;

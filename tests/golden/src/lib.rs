@@ -121,6 +121,9 @@ pub struct CompletionOpts {
     pub duration_weight: f32,
     pub finished: u32,
     pub slide_weight: f32,
+    /// Absent: 0 (where a path ends does not count).
+    #[serde(default)]
+    pub placement_weight: f32,
 }
 
 impl From<CompletionOpts> for CompletionOptions {
@@ -138,6 +141,7 @@ impl From<CompletionOpts> for CompletionOptions {
             duration_weight: o.duration_weight,
             finished: o.finished,
             slide_weight: o.slide_weight,
+            placement_weight: o.placement_weight,
         }
     }
 }
@@ -191,6 +195,9 @@ pub struct RestoreOpts {
     pub lock_blend: u16,
     pub lock_radius: f32,
     pub knee_rate: f32,
+    /// Meet the end pose where it stands (absent: false).
+    #[serde(default)]
+    pub place_end: bool,
 }
 
 /// [`Transition`], by name.
@@ -241,6 +248,7 @@ impl From<RestoreOpts> for RestoreOptions {
             // firmware's rotation build), so the rotations' lock keeps its default.
             foot_lock_rotations: RestoreOptions::default().foot_lock_rotations,
             knee_rate: o.knee_rate,
+            place_end: o.place_end,
         }
     }
 }
@@ -454,6 +462,7 @@ pub const COMPLETION_OPTS: CompletionOpts = CompletionOpts {
     duration_weight: 1.0,
     finished: 1024,
     slide_weight: 0.0,
+    placement_weight: 0.0,
 };
 
 /// Options used by the golden prediction.
@@ -485,6 +494,7 @@ pub const RESTORE_OPTS: RestoreOpts = RestoreOpts {
     lock_blend: 10,
     lock_radius: 0.2,
     knee_rate: 2.0,
+    place_end: false,
 };
 
 /// Global frame `offset` frames into sequence `seq` (clamped to the take).
@@ -561,6 +571,33 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
         options: exact,
         restore: RESTORE_OPTS,
         arena_bytes: CompletionJob::arena_bytes(&blob, &exact.into()),
+        answer: PlansAnswer {
+            paths: vec![],
+            restored: None,
+        },
+    });
+
+    // Completion that must end where the end pose stands: the search's placement cost
+    // and the restore's bend (the end pose moved and turned away from its take).
+    let (a, b) = (frame_in(&blob, 0, 40), frame_in(&blob, 3, 150));
+    let placed = CompletionOpts {
+        placement_weight: 1.0,
+        ..COMPLETION_OPTS
+    };
+    queries.push(Query::Completion {
+        name: "complete_placed_end".into(),
+        start_frame: None,
+        end_frame: None,
+        start: perturb(&pose_of(&blob, a), 0.3, [0.5, -0.2], 0.0, 0),
+        end: perturb(&pose_of(&blob, b), -1.2, [1.5, 2.0], 0.0, 0),
+        frames: 121,
+        k: 3,
+        options: placed,
+        restore: RestoreOpts {
+            place_end: true,
+            ..RESTORE_OPTS
+        },
+        arena_bytes: CompletionJob::arena_bytes(&blob, &placed.into()),
         answer: PlansAnswer {
             paths: vec![],
             restored: None,

@@ -115,6 +115,22 @@ fn bad_completion_queries() {
             },
             ..o
         },
+        CompletionOptions {
+            slide_weight: -1.0,
+            ..o
+        },
+        CompletionOptions {
+            placement_weight: f32::NAN,
+            ..o
+        },
+        CompletionOptions {
+            placement_weight: -0.5,
+            ..o
+        },
+        CompletionOptions {
+            placement_weight: f32::INFINITY,
+            ..o
+        },
     ] {
         let r = complete(&blob, &start, &end, 100, bad, 3, 1 << 22);
         assert!(
@@ -122,6 +138,18 @@ fn bad_completion_queries() {
             "{bad:?} gave {r:?}"
         );
     }
+    // With the placement term the job needs more arena, and says so.
+    let placed = CompletionOptions {
+        placement_weight: 1.0,
+        ..o
+    };
+    let need = CompletionJob::arena_bytes(&blob, &placed);
+    assert!(need > big, "{need} vs {big}");
+    assert!(matches!(
+        complete(&blob, &start, &end, 100, placed, 3, big),
+        Err(Error::ArenaTooSmall { .. })
+    ));
+    assert!(complete(&blob, &start, &end, 100, placed, 3, need).is_ok());
     // Too small an arena is an error; the stated size (an upper bound that includes
     // worst-case alignment padding) is enough.
     for size in [0, 1, 100, big / 2, big * 9 / 10] {

@@ -195,6 +195,7 @@ fn zero_min_segment_never_gives_empty_segments() {
         duration_weight: 0.76,
         finished: 11,
         slide_weight: 0.0,
+        placement_weight: 0.0,
     };
     let mut arena = vec![0u8; CompletionJob::arena_bytes(&blob, &o)];
     let mut plans = vec![PathPlan::default(); 11];

@@ -10,6 +10,7 @@ mod completion;
 mod foot_lock;
 mod foot_slide;
 mod fuzz_regressions;
+mod place_end;
 mod rotations;
 mod transition_restore;
 mod wide_codes;

@@ -1116,3 +1116,40 @@ fn bandai_namco_performers_keep_their_rest_offsets() {
     assert!(crossed >= 2, "{crossed}");
     check_angular_velocity("Bandai Namco performers", &blob, &results, 2, None);
 }
+
+/// With the end pose met where it stands (`place_end`), both restores bend the motion onto
+/// it, each on its own representation (the positions' canonical root, the rotations' root
+/// translation and rotation): FK of the rotations still tracks the positions, and the
+/// rotations' root ends on the end pose's.
+#[test]
+fn forward_kinematics_matches_the_positions_with_the_end_placed() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let placed = RestoreOptions {
+        foot_lock: false,
+        place_end: true,
+        ..Default::default()
+    };
+    let (mean, p99, max) = fk_gap(&blob, placed, "end placed, no foot lock");
+    assert!(mean < 0.02 && p99 < 0.1 && max < 0.3, "{mean} {p99} {max}");
+    let rot = blob.rotations().unwrap();
+    let slots = rot.translation_slots();
+    let s3 = seq_named(&blob, "131_03.bvh");
+    let s1 = seq_named(&blob, "131_01.bvh");
+    let (a, b) = (s1.first_frame + 60, s3.first_frame + 200);
+    let end = pose(&blob, b);
+    for m in results_between(&blob, &[(a, b)], 121, placed) {
+        let j = blob.joints();
+        let last = &m.frames[120 * j..121 * j];
+        for (p, e) in last.iter().zip(&end) {
+            assert!(dist(*p, *e) < 1e-4, "positions end {p:?}, not {e:?}");
+        }
+        let tr = m.translations.as_ref().unwrap();
+        let root = tr[120 * slots];
+        assert!(
+            dist(root, end[0]) < 1e-3,
+            "rotations' root ends {root:?}, not {:?}",
+            end[0]
+        );
+    }
+}
