@@ -85,6 +85,11 @@ run cmu-completion completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300
 # off by default; 0.1 chosen on the bn-val split, README "Foot slide in the search").
 run bn-completion-slide completion "${BN[@]}" --fps 30 --windows 300 --pairs 20 --slide-weight 0.1
 run cmu-completion-slide completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 --slide-weight 0.1
+# The same completions ending where the end pose stands (RestoreOptions::place_end with the
+# search's placement cost, weight 2 chosen on the bn-val split; README "Ending where the end
+# pose stands").
+run bn-completion-placed completion "${BN[@]}" --fps 30 --windows 300 --pairs 20 --place-end
+run cmu-completion-placed completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 --place-end
 run bn-pose-search pose-search "${BN[@]}" --queries 1000 --threshold 0.05 --plots docs/plots/bn-pose-search
 
 # Assemble the BENCHMARKS.md section.
@@ -95,7 +100,7 @@ sec=$OUT/section.md
   echo "Assembled $(date -u '+%Y-%m-%d %H:%M UTC') (each table says when it ran: with ONLY, the others are kept from their last run) on $(nproc) cores ($(uname -sm)), $(rustc --version | cut -d' ' -f1-2), release build; load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)."
   echo "Bandai Namco: $(wc -l < "$OUT/bn-train.txt") train / $(wc -l < "$OUT/bn-test.txt") test takes (sorted list, NR % 5 == 1 held out). CMU exp-map: $(wc -l < "$OUT/cmu-train.txt") train / $(wc -l < "$OUT/cmu-test.txt") test takes. Transition network: $( [ -f "$NET" ] && echo "$NET ($(stat -c %s "$NET") bytes)" || echo none)."
   for name in bn-prediction-h36m cmu-prediction-h36m cmu-prediction-humaneva bn-completion bn-net-completion cmu-completion \
-    bn-completion-slide cmu-completion-slide bn-pose-search; do
+    bn-completion-slide cmu-completion-slide bn-completion-placed cmu-completion-placed bn-pose-search; do
     echo
     echo "### $name"
     echo

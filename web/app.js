@@ -43,6 +43,10 @@ function withJumps(options) {
 }
 // The completion's foot-slide weight (0, the default, reproduces the golden answers).
 function withSlide(options) { return { ...options, slide_weight: +$('slide').value }; }
+// Ending where the end pose stands: the search's placement cost (the CLI's weight, 2) and
+// the restore's bend; off, the default, reproduces the golden answers.
+const PLACEMENT_WEIGHT = 2;
+function withPlacement(options) { return { ...options, placement_weight: $('place').checked ? PLACEMENT_WEIGHT : 0 }; }
 
 function updateLabels() {
   $('start-label').textContent = frameLabel(+$('start').value);
@@ -50,9 +54,11 @@ function updateLabels() {
   $('seconds-label').textContent = `${(+$('seconds').value).toFixed(1)} s = ${framesFor(+$('seconds').value)} frames`;
   $('knee').disabled = !$('lock').checked;
   $('lock-label').textContent = $('lock').checked ? 'foot lock on (default)' : 'feet as restored';
-  const golden = chosenK() === K && $('jumps').value === '' && +$('slide').value === 0;
+  $('place-label').textContent = $('place').checked ? 'motion bent onto the end pose (completion)' : 'posture met where the motion arrives (default)';
+  const golden = chosenK() === K && $('jumps').value === '' && +$('slide').value === 0 && !$('place').checked;
   const slide = +$('slide').value ? `, slide ${$('slide').value} per metre (completion)` : '';
-  $('k-label').textContent = golden ? 'as the golden queries' : `K = ${chosenK()}, J = ${$('jumps').value || '4 / 3'}${slide}`;
+  const place = $('place').checked ? ', end placed (completion)' : '';
+  $('k-label').textContent = golden ? 'as the golden queries' : `K = ${chosenK()}, J = ${$('jumps').value || '4 / 3'}${slide}${place}`;
   if (!result) draw();
 }
 
@@ -178,10 +184,14 @@ function restoreSummary() {
 function runCompletion() {
   const s = +$('start').value, e = +$('end').value;
   const frames = framesFor(+$('seconds').value);
-  const options = withSlide(withJumps(OPTIONS));
+  const options = withPlacement(withSlide(withJumps(OPTIONS)));
+  const restore = { ...restoreOptions(), place_end: $('place').checked };
   run('completion', frames, () => ({
-    r: mg.complete(mg.pose(s), mg.pose(e), frames, chosenK(), options, restoreOptions()),
-    fields: { start_frame: s, end_frame: e, max_jumps: options.max_jumps, slide_weight: options.slide_weight, restore: restoreSummary() },
+    r: mg.complete(mg.pose(s), mg.pose(e), frames, chosenK(), options, restore),
+    fields: {
+      start_frame: s, end_frame: e, max_jumps: options.max_jumps, slide_weight: options.slide_weight,
+      placement_weight: options.placement_weight, restore: { ...restoreSummary(), place_end: restore.place_end },
+    },
   }));
 }
 
@@ -214,7 +224,7 @@ async function main() {
   $('end').value = mg.sequences[3].first + 120;
   $('k').innerHTML = Array.from({ length: MAX_K }, (_, i) => `<option${i + 1 === K ? ' selected' : ''}>${i + 1}</option>`).join('');
   $('jumps').innerHTML += Array.from({ length: MAX_J + 1 }, (_, j) => `<option value="${j}">${j}</option>`).join('');
-  for (const id of ['start', 'end', 'seconds', 'lock', 'knee', 'slide', 'k', 'jumps']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
+  for (const id of ['start', 'end', 'seconds', 'lock', 'knee', 'slide', 'place', 'k', 'jumps']) $(id).addEventListener('input', () => { result = null; updateLabels(); });
   $('which').addEventListener('change', () => { startedAt = performance.now(); });
   $('complete').addEventListener('click', runCompletion);
   $('predict').addEventListener('click', runPrediction);

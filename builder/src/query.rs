@@ -107,7 +107,7 @@ impl Motion {
 /// The search's placement weight the CLI uses with `--place-end` unless told otherwise
 /// (cost per metre a path would land from the end pose; README, *Ending where the end pose
 /// stands*).
-pub const PLACEMENT_WEIGHT: f32 = 1.0;
+pub const PLACEMENT_WEIGHT: f32 = 2.0;
 
 /// The placement weight for `--place-end` and an optional `--placement-weight`.
 pub fn placement_weight(place_end: bool, given: Option<f32>) -> f32 {

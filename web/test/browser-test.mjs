@@ -122,6 +122,26 @@ try {
   }
   await set({ slide: '0' });
 
+  // Ending where the end pose stands reaches the runtime: the last restored frame is the
+  // end pose as given, which the golden answer (posture only) is not.
+  const place = (on) => page.evaluate((v) => {
+    const el = document.getElementById('place'); el.checked = v; el.dispatchEvent(new Event('input'));
+  }, on);
+  await place(true);
+  const placed = await click('#complete');
+  if (placed) {
+    if (placed.restore?.place_end !== true || placed.placement_weight !== 2) fail(`placed completion ran with ${JSON.stringify({ restore: placed.restore, placement_weight: placed.placement_weight })}`);
+    const lastOf = (r) => r?.samples[r.samples.length - 1];
+    const end = q.end.flat();
+    const off = (sample) => Math.max(...end.map((v, c) => Math.abs(sample.pose.flat()[c] - Math.fround(v))));
+    const got = lastOf(placed.restored), before = lastOf(q.answer.restored);
+    if (!got || got.frame !== q.frames - 1) fail('placed completion: no last frame');
+    else if (!(off(got) < 1e-4)) fail(`placed completion ends ${off(got)} m from the end pose`);
+    else if (!(off(before) > 0.01)) fail(`the golden answer already ends on the end pose (${off(before)} m): nothing tested`);
+    else console.log(`browser-test: complete, end placed: last frame within ${off(got).toExponential(1)} m of the end pose (golden answer: ${off(before).toFixed(3)} m)`);
+  }
+  await place(false);
+
   // Feet as restored first: the lock runs after the search, so the paths are the golden
   // ones, and the restored feet are not (the golden answer is locked).
   const lock = (on) => page.evaluate((v) => {

@@ -47,7 +47,7 @@ pub struct CompleteArgs {
     /// arrives.
     #[arg(long)]
     pub place_end: bool,
-    /// Cost per metre that a path would land from the end pose as given (default 1 with
+    /// Cost per metre that a path would land from the end pose as given (default 2 with
     /// `--place-end`, else 0).
     #[arg(long)]
     pub placement_weight: Option<f32>,
