@@ -50,6 +50,10 @@ pub struct BenchArgs {
     /// The completions' foot-slide weight (`CompletionOptions::slide_weight`).
     #[arg(long, default_value_t = 0.0)]
     pub slide_weight: f32,
+    /// The completions' placement weight (`CompletionOptions::placement_weight`; the
+    /// search time of `--place-end`, whose bend is part of the restore, not timed here).
+    #[arg(long, default_value_t = 0.0)]
+    pub placement_weight: f32,
     /// Completion pairs: `natural` takes both poses from one held-out take, `seconds`
     /// apart (a motion known to exist); `random` pairs any two held-out poses.
     #[arg(long, default_value = "natural")]
@@ -259,6 +263,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             candidate_pool: a.candidates.max(128),
             speed_tolerance: a.speed_tolerance,
             slide_weight: a.slide_weight,
+            placement_weight: a.placement_weight,
             ..Default::default()
         };
         let arena_bytes = CompletionJob::arena_bytes(&blob, &options);
