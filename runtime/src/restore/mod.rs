@@ -161,7 +161,8 @@ pub struct RestoreJob<'b, 'q, 'o> {
     pub plan: &'q PathPlan,
     /// The pose the motion must start with (global).
     pub start: &'q [[f32; 3]],
-    /// The pose it must end with, up to a floor transform (`None` for prediction).
+    /// The pose it must end with, up to a floor transform, or as it stands with
+    /// [`RestoreOptions::place_end`] (`None` for prediction).
     pub end: Option<&'q [[f32; 3]]>,
     /// Options.
     pub options: RestoreOptions,

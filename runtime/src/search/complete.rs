@@ -126,7 +126,8 @@ pub struct CompletionJob<'b, 'q, 'o> {
     pub blob: &'b Blob<'b>,
     /// Start pose (global, metres).
     pub start: &'q [[f32; 3]],
-    /// End pose (matched up to a floor transform).
+    /// End pose (matched up to a floor transform; with
+    /// [`CompletionOptions::placement_weight`] where it lands counts too).
     pub end: &'q [[f32; 3]],
     /// Requested length in frames, first and last included (at least 2).
     pub frames: u32,
