@@ -57,9 +57,9 @@ fn demo_writes_its_results_and_previews() {
     // rotations' foot lock: both play, and the lock changes the legs.
     let take = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/cmu/131_02.bvh");
     let take = take.display();
-    let bvh = |name: &str, extra: &[&str]| -> String {
-        let path = out.join(name);
-        let run = Command::new(env!("CARGO_BIN_EXE_mograph"))
+    // `mograph complete` on the demo's graph between frames 62 and 182 of the take.
+    let complete = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_mograph"))
             .args(["complete", "--graph"])
             .arg(out.join("demo.mgb"))
             .args([
@@ -67,29 +67,23 @@ fn demo_writes_its_results_and_previews() {
                 &format!("{take}@62"),
                 "--to",
                 &format!("{take}@182"),
+                "--seconds",
+                "4",
             ])
-            .args(["--seconds", "4", "-k", "1", "--out"])
-            .arg(&path)
             .args(extra)
             .output()
-            .unwrap();
+            .unwrap()
+    };
+    let bvh = |name: &str, extra: &[&str]| -> String {
+        let path = out.join(name);
+        let path_text = path.display().to_string();
+        let run = complete(&[&["-k", "1", "--out", &path_text], extra].concat());
         assert!(run.status.success(), "{extra:?}: {run:?}");
         std::fs::read_to_string(path).unwrap()
     };
     // Without --out the results are summarized and nothing is written.
     let before = std::fs::read_dir(&out).unwrap().count();
-    let run = Command::new(env!("CARGO_BIN_EXE_mograph"))
-        .args(["complete", "--graph"])
-        .arg(out.join("demo.mgb"))
-        .args([
-            "--from",
-            &format!("{take}@62"),
-            "--to",
-            &format!("{take}@182"),
-        ])
-        .args(["--seconds", "4", "-k", "2"])
-        .output()
-        .unwrap();
+    let run = complete(&["-k", "2"]);
     let said = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "{run:?}");
     assert!(

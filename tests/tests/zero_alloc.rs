@@ -93,35 +93,25 @@ fn queries_do_not_allocate() {
         assert!(r.unwrap() > 0);
     }
 
-    let (r, n) = allocations(|| {
-        RestoreJob {
-            blob: &blob,
-            plan: &plans[0],
-            start: &start,
-            end: Some(&end),
-            options: RestoreOptions::default(),
-            out: &mut frames,
-        }
-        .run(&mut Arena::new(&mut arena))
-    });
-    assert_eq!(n, 0, "restore allocated");
-    r.unwrap();
-    let (r, n) = allocations(|| {
-        RestoreJob {
-            blob: &blob,
-            plan: &plans[0],
-            start: &start,
-            end: Some(&end),
-            options: RestoreOptions {
-                place_end: true,
-                ..Default::default()
-            },
-            out: &mut frames,
-        }
-        .run(&mut Arena::new(&mut arena))
-    });
-    assert_eq!(n, 0, "restore with the end placed allocated");
-    r.unwrap();
+    // The default restore, and one that bends the motion onto the end pose.
+    for place_end in [false, true] {
+        let (r, n) = allocations(|| {
+            RestoreJob {
+                blob: &blob,
+                plan: &plans[0],
+                start: &start,
+                end: Some(&end),
+                options: RestoreOptions {
+                    place_end,
+                    ..Default::default()
+                },
+                out: &mut frames,
+            }
+            .run(&mut Arena::new(&mut arena))
+        });
+        assert_eq!(n, 0, "restore allocated (end placed: {place_end})");
+        r.unwrap();
+    }
 
     let options = PredictionOptions {
         search: SearchMode::Exact,
