@@ -184,7 +184,7 @@ impl BeamParams {
 }
 
 /// Arena bytes [`search`] takes on top of [`BeamParams::arena`] when its goal has a
-/// placement cost: one packed floor transform per entry.
+/// placement cost: one packed floor transform (and the guide charged so far) per entry.
 pub fn placement_arena(p: &BeamParams, plan: &mut ArenaPlan) {
     plan.take::<placement::Packed>(
         (p.max_jumps as usize)
@@ -272,7 +272,10 @@ pub fn search(
                 Some(_) => slide::to_frame(blob, &seq, e.entry_frame),
                 None => 0.0,
             };
-            let transform = place_cost.map(|c| {
+            // Where this entry's segment is placed, and the guide its path has been
+            // charged so far (in `e.cost`, steering the beam; taken out again when a path
+            // finishes, so that it does not rank the results).
+            let placement = place_cost.map(|c| {
                 let parent = match j {
                     0 => None,
                     _ => placed
@@ -283,11 +286,19 @@ pub fn search(
                         )
                         .map(|p| placement::unpack(*p)),
                 };
-                let t = c.entry_transform(blob, e, parent);
+                // The same call, on the same values, as when the jump into this entry was
+                // charged below.
+                let guided = match (parent, goal) {
+                    (Some((t, g)), Goal::Reach { frames, .. }) => {
+                        g + c.on_the_way(blob, &t, e.jump_from, e.frames_before, frames)
+                    }
+                    _ => 0.0,
+                };
+                let t = c.entry_transform(blob, e, parent.map(|p| p.0));
                 if let Some(slot) = placed.get_mut(j.saturating_mul(q).saturating_add(i)) {
-                    *slot = placement::pack(t);
+                    *slot = placement::pack(t, guided);
                 }
-                t
+                (t, guided)
             });
             // Finishing in this take.
             match goal {
@@ -328,8 +339,10 @@ pub fn search(
                                             c.at_targets.get(k).copied().unwrap_or(at_entry),
                                         )
                                     })
-                                    + match (place_cost, &transform) {
-                                        (Some(c), Some(t)) => c.at_target(t, k, joints),
+                                    + match (place_cost, &placement) {
+                                        (Some(c), Some((t, guided))) => {
+                                            c.at_target(t, k, joints) - guided
+                                        }
                                         _ => 0.0,
                                     },
                             ),
@@ -382,6 +395,12 @@ pub fn search(
                     .frames_before
                     .saturating_add(nf.saturating_sub(e.entry_frame));
                 let slid = slide_cost.map_or(0.0, |c| c.between(at_entry, slide::to_node(blob, n)));
+                let guide = match (place_cost, &placement, goal) {
+                    (Some(c), Some((t, _)), Goal::Reach { frames, .. }) => {
+                        c.on_the_way(blob, t, nf, played, frames)
+                    }
+                    _ => 0.0,
+                };
                 for (edge, target) in blob.transitions(n) {
                     // The bounds first: they drop most children before anything else is read.
                     if let Goal::Reach {
@@ -420,7 +439,7 @@ pub fn search(
                         frames_before: played,
                         parent: i as u32,
                         jump_from: nf,
-                        cost: finite_cost(e.cost + cost + slid),
+                        cost: finite_cost(e.cost + cost + slid + guide),
                     };
                     push_lazy(next, &mut next_len, child);
                 }

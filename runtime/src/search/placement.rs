@@ -11,6 +11,15 @@
 //! difference in facing, which is what the restore's
 //! [`place_end`](crate::restore::RestoreOptions::place_end) bend has to make up.
 //!
+//! Only finished paths know where they land, and the beam keeps the cheapest partial
+//! paths before that: on long completions it then rarely holds one that lands near the
+//! end. So every jump is charged too, the same weight per metre that the path's root
+//! strays from the straight schedule (the point as far from the start's root towards the
+//! end's as the share of the time played). This steers the beam towards paths that keep
+//! up; it is a guide, not a bound, and it prefers steady progress over a detour. A path
+//! that finishes gets its guide back (the beam keeps it per entry beside the transform),
+//! so the results are ranked by where they land, not by how they got there.
+//!
 //! The junction residual the restore fades in is left out: with segments of at least
 //! `blend` frames it has faded before the next junction, so the two agree.
 
@@ -18,21 +27,23 @@ use super::beam::Entry;
 use crate::blob::{Blob, MAX_JOINTS};
 use crate::pose::{align, FloorTransform, Yaw};
 
-/// A floor transform as plain numbers, for arena storage: `[cos, sin, shift x, shift z]`.
-pub(crate) type Packed = [f32; 4];
+/// An entry's floor transform and the guide its path was charged, as plain numbers for
+/// arena storage: `[cos, sin, shift x, shift z, guide]`.
+pub(crate) type Packed = [f32; 5];
 
-pub(crate) fn pack(t: FloorTransform) -> Packed {
-    [t.yaw.cos, t.yaw.sin, t.shift[0], t.shift[1]]
+pub(crate) fn pack(t: FloorTransform, guided: f32) -> Packed {
+    [t.yaw.cos, t.yaw.sin, t.shift[0], t.shift[1], guided]
 }
 
-pub(crate) fn unpack(p: Packed) -> FloorTransform {
-    FloorTransform {
+pub(crate) fn unpack(p: Packed) -> (FloorTransform, f32) {
+    let t = FloorTransform {
         yaw: Yaw {
             cos: p[0],
             sin: p[1],
         },
         shift: [p[2], p[3]],
-    }
+    };
+    (t, p[4])
 }
 
 /// The placement term of a completion's cost.
@@ -77,6 +88,32 @@ impl PlacementCost<'_> {
         align(first, next.get(..j).unwrap_or(&[]))
     }
 
+    /// Cost of a jump out of database frame `frame` (its segment placed by `t`) after
+    /// `played` of the `frames` frames: the weight times how far (metres, on the floor)
+    /// its root is from the straight schedule, the point `played / frames` of the way
+    /// from the start's root to the end's.
+    pub(crate) fn on_the_way(
+        &self,
+        blob: &Blob,
+        t: &FloorTransform,
+        frame: u32,
+        played: u32,
+        frames: u32,
+    ) -> f32 {
+        let (Some(r), Some(s), Some(e)) = (
+            blob.root_position(frame as usize),
+            self.start.first(),
+            self.end.first(),
+        ) else {
+            return 0.0;
+        };
+        let p = t.apply(r);
+        let f = (played as f32 / frames.max(1) as f32).min(1.0);
+        let g = [s[0] + (e[0] - s[0]) * f, s[2] + (e[2] - s[2]) * f];
+        let (dx, dz) = (p[0] - g[0], p[2] - g[1]);
+        self.weight * libm::sqrtf(dx * dx + dz * dz)
+    }
+
     /// Cost of ending on target `k` with the last segment placed by `t`.
     pub(crate) fn at_target(&self, t: &FloorTransform, k: usize, joints: usize) -> f32 {
         let from = k.saturating_mul(joints);
@@ -103,7 +140,7 @@ mod tests {
             yaw: Yaw::from_angle(0.3),
             shift: [1.5, -2.0],
         };
-        assert_eq!(unpack(pack(t)), t);
+        assert_eq!(unpack(pack(t, 0.25)), (t, 0.25));
     }
 
     #[test]
