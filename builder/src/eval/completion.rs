@@ -5,8 +5,8 @@
 //! transition network alone (stretched in time to the gap).
 
 use super::metrics::{
-    acceleration_at, foot_skating, frame_stats, knee_speeds, l2p, lerp_motion, mean_jerk, mpjpe,
-    npss, quantile, resample, CANONICAL_LEGS,
+    acceleration_at, floor_offset, foot_skating, frame_stats, knee_speeds, l2p, lerp_motion,
+    mean_jerk, mpjpe, npss, quantile, resample, CANONICAL_LEGS,
 };
 use super::{cell, spread, window_starts, EvalData, Lcg, Report};
 use crate::query;
@@ -52,20 +52,6 @@ const RIGHT_HIP: usize = 1;
 const FEET: [usize; 2] = [3, 6];
 /// The knee-speed column's quantile: the foot lock's rare snaps, not the typical knee.
 const KNEE_QUANTILE: f64 = 0.999;
-
-/// RMS over the joints of the horizontal distance between two poses as they stand (no
-/// alignment): how far from the asked end pose a motion really ends.
-fn floor_offset(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
-    let sum: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(p, q)| {
-            let (dx, dz) = ((p[0] - q[0]) as f64, (p[2] - q[2]) as f64);
-            dx * dx + dz * dz
-        })
-        .sum();
-    (sum / a.len().max(1) as f64).sqrt()
-}
 
 /// The network alone from `a` to `b` over `frames` frames (both ends included): its window's
 /// context is `a` and `b` held (or the given frames before `a`), its `missing` frames are

@@ -294,6 +294,21 @@ pub fn mpjpe(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
     a.iter().zip(b).map(|(p, q)| l2(p, q)).sum::<f64>() / n as f64
 }
 
+/// RMS over the joints of the horizontal distance between two poses as they stand (no
+/// alignment): how far from the asked end pose a motion really ends (the completion
+/// table's `end offset`).
+pub fn floor_offset(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| {
+            let (dx, dz) = ((p[0] - q[0]) as f64, (p[2] - q[2]) as f64);
+            dx * dx + dz * dz
+        })
+        .sum();
+    (sum / a.len().max(1) as f64).sqrt()
+}
+
 /// Average precision of one ranked list: `relevant[i]` says whether rank `i` is a positive;
 /// `positives` is how many positives exist (the denominator is `min(positives, len)`, so a
 /// list that ranks every positive it can first scores 1). 0 when there are none.
@@ -358,6 +373,15 @@ mod tests {
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-6
+    }
+
+    #[test]
+    fn floor_offset_ignores_height_and_takes_the_rms() {
+        // Joint 0 is 3 m off along x and 1 m higher; joint 1 is 4 m off along z.
+        let a = [[3.0, 1.0, 0.0], [0.0, 0.0, 4.0]];
+        let b = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]];
+        assert!(close(floor_offset(&a, &b), (12.5f64).sqrt()));
+        assert!(close(floor_offset(&b, &b), 0.0));
     }
 
     #[test]

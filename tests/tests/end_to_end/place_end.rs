@@ -2,21 +2,12 @@
 //! (`CompletionOptions::placement_weight`) and the restore's bend
 //! (`RestoreOptions::place_end`), on the bundled data with poses from the held-out take.
 
+use mograph::eval::metrics::floor_offset;
 use mograph::query;
 use mograph_runtime::restore::RestoreOptions;
 use mograph_runtime::search::CompletionOptions;
 use mograph_runtime::Blob;
 use mograph_tests::{dist, graph_without_held_out, held_out_take};
-
-/// RMS horizontal distance between two poses as they stand.
-fn floor_offset(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
-    let sum: f32 = a
-        .iter()
-        .zip(b)
-        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[2] - q[2]).powi(2))
-        .sum();
-    (sum / a.len() as f32).sqrt()
-}
 
 /// Start and end poses 4 s apart in the held-out take, the end moved 1.5 m aside and
 /// turned, so no path lands on it by chance.
@@ -65,7 +56,7 @@ fn the_placement_cost_picks_paths_that_land_nearer_the_end_pose() {
     let bytes = graph_without_held_out();
     let blob = Blob::open(&bytes).unwrap();
     let j = blob.joints();
-    let (mut free, mut placed, mut n) = (0.0f32, 0.0f32, 0);
+    let (mut free, mut placed, mut n) = (0.0f64, 0.0f64, 0);
     for (a, b) in pairs() {
         let (Some(f), Some(p)) = (
             best(&blob, &a, &b, 0.0, false),
@@ -78,7 +69,7 @@ fn the_placement_cost_picks_paths_that_land_nearer_the_end_pose() {
         n += 1;
     }
     assert!(n >= 4, "only {n} pairs found");
-    let (free, placed) = (free / n as f32, placed / n as f32);
+    let (free, placed) = (free / n as f64, placed / n as f64);
     eprintln!("mean landing offset over {n} pairs: {free:.3} m free, {placed:.3} m with the placement cost");
     assert!(placed < 0.8 * free, "{placed} against {free}");
 }
