@@ -197,4 +197,12 @@ fn rotations_through_the_c_abi() {
         options.knee_rate = rate;
         assert_eq!(locked_restore(&options), want, "knee_rate = {rate}");
     }
+
+    // Ending where the end pose stands: off by default, 1 bends, anything else is refused.
+    unsafe { mograph_restore_options_default(&mut options) };
+    assert_eq!(options.place_end, 0, "off by default");
+    for (flag, want) in [(1, MographStatus::Ok), (2, MographStatus::BadOption)] {
+        options.place_end = flag;
+        assert_eq!(locked_restore(&options), want, "place_end = {flag}");
+    }
 }
