@@ -87,9 +87,10 @@ pub struct RestoreOptions {
     /// turns the limit off; must be above 0.
     pub knee_rate: f32,
     /// Meet the end pose where it stands and the way it faces, not only its posture: the
-    /// whole motion is bent towards it (`warp.rs`), turned about the start's root and
-    /// shifted a little more each frame. Off by default: the end pose is then met up to
-    /// a floor transform, placed where and facing where the motion arrives.
+    /// whole motion is bent towards it (`warp.rs`), each frame turned a little more about
+    /// its own root, the root's path walked again with its steps turned, and what is
+    /// still missing added as a growing shift. Off by default: the end pose is then met
+    /// up to a floor transform, placed where and facing where the motion arrives.
     pub place_end: bool,
 }
 

@@ -45,8 +45,11 @@ pub struct CompletionOptions {
     /// Cost per metre that a path's last frame lands from the end pose as given (RMS over
     /// the joints, on the floor; see [`super::placement`]): paths that end where the end
     /// pose stands and facing its way are preferred, for a restore with
-    /// [`place_end`](crate::restore::RestoreOptions::place_end). 0 ignores where a path
-    /// ends (the end pose is then met up to a floor transform).
+    /// [`place_end`](crate::restore::RestoreOptions::place_end). Each jump is also charged
+    /// the same weight per metre its root strays from the straight schedule between the
+    /// start and the end: a guide that steers the beam and is given back when a path
+    /// finishes. 0 ignores where a path ends (the end pose is then met up to a floor
+    /// transform).
     pub placement_weight: f32,
 }
 
