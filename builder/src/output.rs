@@ -2,6 +2,8 @@
 
 use crate::query::Motion;
 use anyhow::bail;
+use mograph_runtime::restore::RestoreOptions;
+use mograph_runtime::search::{CompletionOptions, PredictionOptions};
 use mograph_runtime::Blob;
 use serde::Serialize;
 use std::path::Path;
@@ -37,6 +39,26 @@ pub struct QueryJson {
     pub end: Option<Vec<[f32; 3]>>,
     /// Frames requested per result.
     pub frames: usize,
+    /// The search options the results were found with.
+    pub options: SearchOptionsJson,
+    /// The restore options they were restored with.
+    pub restore: RestoreOptions,
+}
+
+/// A query's search options, as the runtime took them.
+#[derive(Serialize)]
+#[serde(untagged)]
+pub enum SearchOptionsJson {
+    /// `complete`.
+    Completion(CompletionOptions),
+    /// `predict`, with the frames of history it observed.
+    Prediction {
+        /// The options.
+        #[serde(flatten)]
+        options: PredictionOptions,
+        /// Observed frames (the history's length).
+        observed: usize,
+    },
 }
 
 /// The whole output file.

@@ -424,6 +424,37 @@ fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
     // `inf` is no knee limit, a valid value.
     assert!(complete(&["--knee-rate", "inf"]).status.success());
     std::fs::remove_file(&out).unwrap();
+    // The JSON records the options each answer was found and restored with.
+    let json = f.p("res.json");
+    let recorded = |kind: &str, extra: &[&str]| -> serde_json::Value {
+        let mut args = query(kind, extra);
+        let at = args.iter().position(|a| a == "--out").unwrap();
+        args[at + 1] = json.clone();
+        let run = mograph(&strs(&args));
+        assert!(run.status.success(), "{kind} {extra:?}: {run:?}");
+        let text = std::fs::read_to_string(&json).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["query"].clone()
+    };
+    let q = recorded(
+        "complete",
+        &["--place-end", "--slide-weight", "0.25", "--exact"],
+    );
+    assert_eq!(q["options"]["placement_weight"], 2.0, "{q}");
+    assert_eq!(q["options"]["slide_weight"], 0.25, "{q}");
+    assert_eq!(q["options"]["search"]["kind"], "exact", "{q}");
+    assert_eq!(q["restore"]["place_end"], true, "{q}");
+    assert_eq!(q["restore"]["foot_lock"], true, "{q}");
+    let q = recorded("complete", &["--no-foot-lock", "--knee-rate", "inf"]);
+    assert_eq!(q["options"]["placement_weight"], 0.0, "{q}");
+    assert_eq!(q["options"]["search"]["kind"], "hashed", "{q}");
+    assert_eq!(q["restore"]["place_end"], false, "{q}");
+    assert_eq!(q["restore"]["foot_lock"], false, "{q}");
+    assert!(q["restore"]["knee_rate"].is_null(), "infinity is null: {q}");
+    let q = recorded("predict", &["--observed", "4", "--jumps", "2"]);
+    assert_eq!(q["kind"], "predict", "{q}");
+    assert_eq!(q["options"]["observed"], 4, "{q}");
+    assert_eq!(q["options"]["max_jumps"], 2, "{q}");
+    assert_eq!(q["restore"]["knee_rate"], 2.0, "{q}");
     // Values the runtime refuses: one clear line, nothing written. Negative values are
     // taken as values (not as unknown flags), so the message names the option.
     for bad in [

@@ -2,7 +2,7 @@
 
 use crate::cli::inspect::read_blob;
 use crate::cli::RestoreArgs;
-use crate::output::{self, QueryJson};
+use crate::output::{self, QueryJson, SearchOptionsJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
 use mograph_runtime::restore::RestoreOptions;
@@ -94,6 +94,10 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
     // Rotations of the query poses, when their files are on the blob's source skeleton.
     let start_rot = query::load_rotations(&blob, &a.from);
     let end_rot = query::load_rotations(&blob, &a.to);
+    let restore = RestoreOptions {
+        place_end: a.place_end,
+        ..a.restore.options()
+    };
     let motions = query::complete_with(
         &blob,
         &start,
@@ -101,10 +105,7 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
         frames,
         a.k,
         options,
-        RestoreOptions {
-            place_end: a.place_end,
-            ..a.restore.options()
-        },
+        restore,
         start_rot.as_deref(),
         end_rot.as_deref(),
     )?;
@@ -129,6 +130,8 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
             start,
             end: Some(end),
             frames: frames as usize,
+            options: SearchOptionsJson::Completion(options),
+            restore,
         },
         &motions,
     );

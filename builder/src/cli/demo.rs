@@ -4,7 +4,7 @@
 //! and a prediction with poses from the fifth (a take the graph has never seen), writes
 //! both as JSON and draws them (filmstrips and animations).
 
-use crate::output::{self, QueryJson};
+use crate::output::{self, QueryJson, SearchOptionsJson};
 use crate::pipeline::{self, BuildOptions};
 use crate::query;
 use crate::render::Clip;
@@ -85,15 +85,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let start = &take[a * j..(a + 1) * j];
     let end = &take[b * j..(b + 1) * j];
     let frames = 121;
-    let done = query::complete(
-        &blob,
-        start,
-        end,
-        frames,
-        5,
-        CompletionOptions::default(),
-        RestoreOptions::default(),
-    )?;
+    let (options, restore) = (CompletionOptions::default(), RestoreOptions::default());
+    let done = query::complete(&blob, start, end, frames, 5, options, restore)?;
     println!(
         "\ncompletion {name}@{a} -> {name}@{b} in {:.1} s: {} results",
         (frames - 1) as f32 / blob.fps(),
@@ -109,6 +102,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             start: start.to_vec(),
             end: Some(end.to_vec()),
             frames: frames as usize,
+            options: SearchOptionsJson::Completion(options),
+            restore,
         },
         &done,
     );
@@ -132,14 +127,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     // Prediction: 2 seconds after 10 observed frames.
     let c = (frames_in_take / 2).max(10);
     let history = &take[(c - 10) * j..c * j];
-    let futures = query::predict(
-        &blob,
-        history,
-        60,
-        10,
-        PredictionOptions::default(),
-        RestoreOptions::default(),
-    )?;
+    let options = PredictionOptions::default();
+    let futures = query::predict(&blob, history, 60, 10, options, restore)?;
     println!(
         "prediction after {name}@{}: {} futures of 2 s",
         c - 1,
@@ -152,6 +141,11 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             start: history[9 * j..].to_vec(),
             end: None,
             frames: 61,
+            options: SearchOptionsJson::Prediction {
+                options,
+                observed: 10,
+            },
+            restore,
         },
         &futures,
     );

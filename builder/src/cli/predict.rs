@@ -3,7 +3,7 @@
 use crate::cli::complete::frames_for;
 use crate::cli::inspect::read_blob;
 use crate::cli::RestoreArgs;
-use crate::output::{self, QueryJson};
+use crate::output::{self, QueryJson, SearchOptionsJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
 use mograph_runtime::search::{PredictionOptions, SearchMode};
@@ -67,13 +67,14 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
     };
     // The last observed frame's rotations, when its file is on the blob's source skeleton.
     let last_rot = query::load_rotations(&blob, &a.history);
+    let restore = a.restore.options();
     let motions = query::predict_with(
         &blob,
         &history,
         horizon,
         a.k,
         options,
-        a.restore.options(),
+        restore,
         last_rot.as_deref(),
     )?;
     anyhow::ensure!(
@@ -102,6 +103,11 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
             start: history[history.len() - j..].to_vec(),
             end: None,
             frames: horizon as usize + 1,
+            options: SearchOptionsJson::Prediction {
+                options,
+                observed: a.observed,
+            },
+            restore,
         },
         &motions,
     );

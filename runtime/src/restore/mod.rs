@@ -37,8 +37,9 @@ pub(crate) mod segments;
 pub(crate) mod warp;
 use segments::{smoothstep, SegmentWalk};
 
-/// How a jump's transition clip is made.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// How a jump's transition clip is made (with serde: `"auto"`, `"network"`, `"blend"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Transition {
     /// The blob's transition network when it has one, else the blend.
     #[default]
@@ -49,8 +50,11 @@ pub enum Transition {
     Blend,
 }
 
-/// Restore parameters.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Restore parameters; [`Default`] gives the tuned values.
+///
+/// Serializable; JSON has no infinity, so `serde_json` writes a `knee_rate` of infinity
+/// (no limit) as `null`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct RestoreOptions {
     /// Frames over which a jump's (and the start/end) offset fades out.
     pub blend: u16,

@@ -12,7 +12,10 @@ use crate::blob::Blob;
 use crate::error::Error;
 
 /// Options of a completion query; [`Default`] gives the paper's values.
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Serializable, so that a tool can record the options an answer was found with (the
+/// CLI's JSON output does).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct CompletionOptions {
     /// J: most jumps per path (0..=15).
     pub max_jumps: u8,

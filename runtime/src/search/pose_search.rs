@@ -16,8 +16,10 @@ pub const MAX_PROBES: usize = 16;
 /// Most results one pose search returns.
 pub const MAX_RESULTS: usize = 1024;
 
-/// How to search.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How to search. With serde: `{"kind": "exact"}` or
+/// `{"kind": "hashed", "probes": P, "rerank": R}`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SearchMode {
     /// Compare with every frame.
     Exact,

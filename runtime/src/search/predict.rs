@@ -22,8 +22,8 @@ use crate::pose::{align, motion_distance};
 /// Frames of history the motion term compares (9 differences, as for graph nodes).
 pub const MOTION_WINDOW: usize = 10;
 
-/// Options of a prediction query.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Options of a prediction query; [`Default`] gives the tuned values.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct PredictionOptions {
     /// J: most jumps per future.
     pub max_jumps: u8,
