@@ -82,7 +82,7 @@ run bn-completion completion "${BN[@]}" --fps 30 --windows 300 --pairs 20
 run bn-net-completion completion "${BNN[@]}" --fps 30 --windows 300 --pairs 20 "${net_args[@]}"
 run cmu-completion completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 "${net_args[@]}"
 # The same completions with the search's foot-slide term (CompletionOptions::slide_weight,
-# off by default; 0.1 chosen on the bn-val split, README "Foot slide in the search").
+# off by default; 0.1 chosen on the bn-val split, docs/foot-slide.md).
 run bn-completion-slide completion "${BN[@]}" --fps 30 --windows 300 --pairs 20 --slide-weight 0.1
 run cmu-completion-slide completion "${CMU[@]}" --fps 30 --gap-stride 10 --windows 300 --pairs 20 --slide-weight 0.1
 # The same completions ending where the end pose stands (RestoreOptions::place_end with the

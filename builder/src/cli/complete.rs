@@ -38,8 +38,7 @@ pub struct CompleteArgs {
     #[arg(long)]
     pub exact: bool,
     /// Cost per metre that the database's ankles slide along the floor in the frames a
-    /// result plays (0: off). Prefers clean contacts over the closest match; README,
-    /// "Foot slide in the search".
+    /// result plays (0: off). Prefers clean contacts over the closest match; docs/foot-slide.md.
     #[arg(long, default_value_t = 0.0)]
     pub slide_weight: f32,
     /// Meet the end pose where it stands and the way it faces (the file's own placement),

@@ -462,12 +462,12 @@ pub fn evaluate(
         p.long_jumps,
         if p.restore.foot_lock { "on" } else { "off" },
         if p.slide_weight > 0.0 {
-            format!("; the graph's search (gap filling too) charges {} per metre of foot slide (`slide_weight`, README \"Foot slide in the search\")", p.slide_weight)
+            format!("; the graph's search (gap filling too) charges {} per metre of foot slide (`slide_weight`, docs/foot-slide.md)", p.slide_weight)
         } else {
             String::new()
         },
         if p.restore.place_end {
-            format!("; results end where the end pose stands (`place_end`; the search charges {} per metre a path would land from it, `placement_weight`, README \"Ending where the end pose stands\")", p.placement_weight)
+            format!("; results end where the end pose stands (`place_end`; the search charges {} per metre a path would land from it, `placement_weight`, docs/place-end.md)", p.placement_weight)
         } else {
             String::new()
         }

@@ -73,8 +73,8 @@ pub(crate) struct LockParams {
 /// positions' lock may change a knee's bend against the animated bend, rad/s. Without a
 /// limit the IK turned the knees up to three times as fast as the animation (99.9th
 /// percentile of the knee angle's speed over 10 s validation completions on Bandai Namco:
-/// 5.5 rad/s unlocked, 15.3 locked, 8.0 with this limit, which also skates less; README,
-/// *Foot locking*). The rotation lock caps it at its own, tighter limit
+/// 5.5 rad/s unlocked, 15.3 locked, 8.0 with this limit, which also skates less;
+/// docs/foot-locking.md). The rotation lock caps it at its own, tighter limit
 /// (`rotations::feet::KNEE_RATE`).
 pub(crate) const KNEE_RATE: f32 = 2.0;
 

@@ -83,7 +83,7 @@ pub struct RestoreOptions {
     /// ([`RotationRestoreJob`](crate::rotations::RotationRestoreJob)): the same lock on
     /// forward kinematics of its rotations, written back as hip, knee and ankle rotations,
     /// so a character playing them plants its feet. Off by default: the IK turns knees
-    /// faster than the data does near some jumps (README, *Foot locking*).
+    /// faster than the data does near some jumps (docs/foot-locking.md).
     pub foot_lock_rotations: bool,
     /// Fastest (rad/s) the lock's IK may turn a knee away from its animated bend; where it
     /// would turn faster, the ankle lags the lock for a few frames instead. Default 2; the
