@@ -4,6 +4,7 @@
 
 use crate::ingest::{self, canonical, LoadOptions};
 use anyhow::{anyhow, bail, Context};
+use mograph_runtime::blob::SequenceRef;
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
 use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::{
@@ -12,7 +13,10 @@ use mograph_runtime::search::{
 use mograph_runtime::{Arena, Blob};
 use std::path::{Path, PathBuf};
 
-/// `FILE@FRAME`: a motion file and a 0-based frame in it (at the graph's frame rate).
+/// `FILE@FRAME`: a motion file and a 0-based frame in it (at the graph's frame rate). Where
+/// no file of that name exists, `FILE` may name one of the graph's own takes, as `search`
+/// prints them and the results' `segments` name them: the pose is then the database
+/// frame itself, so a graph can be queried without its mocap.
 #[derive(Clone, Debug)]
 pub struct FrameRef {
     /// The file.
@@ -61,21 +65,61 @@ pub fn load_canonical(path: &Path, blob: &Blob) -> anyhow::Result<Vec<[f32; 3]>>
 }
 
 /// `count` frames ending at `r.frame` (clamped at the start of the file), as
-/// [`load_canonical`] reads them for `blob`.
+/// [`load_canonical`] reads them for `blob`, or from the graph's take of that name.
 pub fn load_frames(r: &FrameRef, blob: &Blob, count: usize) -> anyhow::Result<Vec<[f32; 3]>> {
     let fps = blob.fps();
-    let pos = load_canonical(&r.path, blob)?;
+    let (pos, what) = match graph_take(blob, r)? {
+        Some(take) => (take_frames(blob, &take)?, "the graph's take"),
+        None => (load_canonical(&r.path, blob)?, "the file"),
+    };
     let j = canonical::JOINTS.len();
     let frames = pos.len() / j;
     if r.frame >= frames {
         bail!(
-            "{}: frame {} asked, the file has {frames} frames at {fps} fps",
+            "{}: frame {} asked, {what} has {frames} frames at {fps} fps",
             r.path.display(),
             r.frame
         );
     }
     let first = (r.frame + 1).saturating_sub(count.max(1));
     Ok(pos[first * j..(r.frame + 1) * j].to_vec())
+}
+
+/// The graph's take named `r.path`, when no file of that name exists; an error when there
+/// is neither.
+fn graph_take(blob: &Blob, r: &FrameRef) -> anyhow::Result<Option<SequenceRef>> {
+    if r.path.exists() {
+        return Ok(None);
+    }
+    let name = r.path.to_string_lossy();
+    let found = (0..blob.sequence_count())
+        .find(|&s| blob.sequence_name(s) == Some(name.as_ref()))
+        .and_then(|s| blob.sequence(s));
+    match found {
+        Some(take) => Ok(Some(take)),
+        None => bail!(
+            "{name}: no such file, and the graph has no take of that name (its {} takes are \
+             named like '{}'; `mograph search` prints them)",
+            blob.sequence_count(),
+            blob.sequence_name(0).unwrap_or("")
+        ),
+    }
+}
+
+/// Every frame of one of the graph's takes, frame-major.
+fn take_frames(blob: &Blob, take: &SequenceRef) -> anyhow::Result<Vec<[f32; 3]>> {
+    let j = blob.joints();
+    let mut out = vec![[0.0; 3]; take.frames as usize * j];
+    for (k, pose) in out.chunks_exact_mut(j).enumerate() {
+        blob.pose(take.first_frame as usize + k, pose)
+            .ok_or_else(|| {
+                anyhow!(
+                    "the graph's frame {} cannot be read",
+                    take.first_frame as usize + k
+                )
+            })?;
+    }
+    Ok(out)
 }
 
 /// One restored result.
@@ -121,9 +165,17 @@ pub fn jumps_text(jumps: u32) -> String {
 
 /// Local rotations of frame `r.frame` of a file on the blob's source skeleton (at the
 /// blob's rate), or `None` when the blob has no rotations or the file another skeleton.
+/// For one of the graph's own takes, the database frame's rotations.
 pub fn load_rotations(blob: &Blob, r: &FrameRef) -> Option<Vec<[f32; 4]>> {
     let rot = blob.rotations()?;
     let sk = rot.skeleton();
+    if let Some(take) = graph_take(blob, r).ok()? {
+        let mut q = vec![[0.0; 4]; sk.joints()];
+        let frame =
+            (r.frame < take.frames as usize).then_some(take.first_frame as usize + r.frame)?;
+        rot.frame(frame, &mut q)?;
+        return Some(q);
+    }
     let m = ingest::load_file(
         &r.path,
         &LoadOptions {

@@ -480,3 +480,89 @@ fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
         "{e}"
     );
 }
+
+#[test]
+fn poses_can_come_from_the_graphs_own_takes() {
+    let f = Files::new();
+    let g = f.p("take.mgb");
+    let built = mograph(&[
+        "build",
+        &f.p("take.bvh"),
+        "--fps",
+        "15",
+        "--clusters",
+        "4",
+        "--code-bits",
+        "16",
+        "--out",
+        &g,
+    ]);
+    assert!(built.status.success(), "{built:?}");
+    // One completion, its poses read from the file and then, with the file gone, from the
+    // graph's take of that name (the take's name is the path it was built from).
+    let ask = |out: &str| -> serde_json::Value {
+        let run = mograph(&[
+            "complete",
+            "--graph",
+            &g,
+            "--from",
+            &f.at("take.bvh", 5),
+            "--to",
+            &f.at("take.bvh", 35),
+            "--seconds",
+            "2",
+            "-k",
+            "1",
+            "--out",
+            out,
+        ]);
+        assert!(run.status.success(), "{run:?}");
+        serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
+    };
+    let from_file = ask(&f.p("file.json"));
+    std::fs::rename(f.p("take.bvh"), f.p("moved.bvh")).unwrap();
+    let from_graph = ask(&f.p("graph.json"));
+    // The largest difference between two nested arrays of numbers.
+    fn most_apart(a: &serde_json::Value, b: &serde_json::Value) -> f64 {
+        match (a, b) {
+            (serde_json::Value::Array(a), serde_json::Value::Array(b)) => {
+                assert_eq!(a.len(), b.len());
+                a.iter()
+                    .zip(b)
+                    .map(|(a, b)| most_apart(a, b))
+                    .fold(0.0, f64::max)
+            }
+            _ => (a.as_f64().unwrap() - b.as_f64().unwrap()).abs(),
+        }
+    }
+    // The database frames are the file's, quantized (the pose step is well under 1 mm;
+    // rotations to about 0.00015 rad).
+    for key in ["start", "end"] {
+        let d = most_apart(&from_file["query"][key], &from_graph["query"][key]);
+        assert!(d < 1e-3, "{key} pose {d} m from the file's");
+    }
+    let first = |v: &serde_json::Value| v["results"][0]["rotations"][0].clone();
+    let d = most_apart(&first(&from_file), &first(&from_graph));
+    assert!(d < 1e-3, "first frame's rotations {d} from the file's");
+    // A prediction's history comes from the take too.
+    let run = mograph(&[
+        "predict",
+        "--graph",
+        &g,
+        "--history",
+        &f.at("take.bvh", 20),
+        "--seconds",
+        "1",
+        "-k",
+        "2",
+    ]);
+    assert!(run.status.success(), "{run:?}");
+    // Neither a file nor a take, or a frame past the take's end: one clear line each.
+    let e = fails_cleanly(&["search", "--graph", &g, "--pose", &f.at("nope.bvh", 3)]);
+    assert!(e.contains("no such file, and the graph has no take"), "{e}");
+    let e = fails_cleanly(&["search", "--graph", &g, "--pose", &f.at("take.bvh", 100000)]);
+    assert!(
+        e.contains("frame 100000 asked, the graph's take has"),
+        "{e}"
+    );
+}
