@@ -99,7 +99,7 @@ fn graph_take(blob: &Blob, r: &FrameRef) -> anyhow::Result<Option<SequenceRef>> 
         Some(take) => Ok(Some(take)),
         None => bail!(
             "{name}: no such file, and the graph has no take of that name (its {} takes are \
-             named like '{}'; `mograph search` prints them)",
+             named like '{}'; `mograph inspect --takes` lists them)",
             blob.sequence_count(),
             blob.sequence_name(0).unwrap_or("")
         ),

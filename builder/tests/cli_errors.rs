@@ -557,6 +557,13 @@ fn poses_can_come_from_the_graphs_own_takes() {
         "2",
     ]);
     assert!(run.status.success(), "{run:?}");
+    // `inspect` lists the take by the name a query gives.
+    let listed = mograph(&["inspect", &g, "--takes"]);
+    let text = String::from_utf8_lossy(&listed.stdout);
+    assert!(text.contains(&format!("{}  ", f.p("take.bvh"))), "{text}");
+    let json = mograph(&["inspect", &g, "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(json["takes"][0]["name"], f.p("take.bvh").as_str(), "{json}");
     // Neither a file nor a take, or a frame past the take's end: one clear line each.
     let e = fails_cleanly(&["search", "--graph", &g, "--pose", &f.at("nope.bvh", 3)]);
     assert!(e.contains("no such file, and the graph has no take"), "{e}");

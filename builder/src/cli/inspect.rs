@@ -15,6 +15,19 @@ pub struct InspectArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Also list every take: its name (what `FILE@FRAME` may name instead of a file), frames
+    /// and seconds. The JSON always has them.
+    #[arg(long)]
+    pub takes: bool,
+}
+
+/// One take of the database, as `inspect` lists it.
+#[derive(Serialize, Debug)]
+pub struct TakeInfo {
+    /// Its name: the file it was built from, as given to `build`.
+    pub name: String,
+    /// Frames at the graph's rate.
+    pub frames: u32,
 }
 
 /// What `inspect --json` prints.
@@ -58,6 +71,8 @@ pub struct Summary {
     pub transition_net: Option<NetInfo>,
     /// Height (m) the takes' standing ankles were moved to; `None`: recorded heights kept.
     pub floor_height: Option<f32>,
+    /// Every take, in database order.
+    pub takes: Vec<TakeInfo>,
 }
 
 /// What `inspect` tells of the transition network.
@@ -158,6 +173,14 @@ pub fn summary(blob: &Blob) -> Summary {
         penalty_curve: curve_points(blob),
         transition_net: net_info(blob),
         floor_height: blob.floor_height(),
+        takes: (0..blob.sequence_count())
+            .filter_map(|s| {
+                Some(TakeInfo {
+                    name: blob.sequence_name(s)?.to_string(),
+                    frames: blob.sequence(s)?.frames,
+                })
+            })
+            .collect(),
     }
 }
 
@@ -281,6 +304,17 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
     }
     for (k, v) in &s.bytes_by_section {
         println!("    {k:<16} {v:>10}");
+    }
+    if args.takes {
+        println!("  takes (name, frames, seconds):");
+        for t in &s.takes {
+            println!(
+                "    {}  {}  {:.2}",
+                t.name,
+                t.frames,
+                t.frames as f32 / s.fps
+            );
+        }
     }
     Ok(())
 }
