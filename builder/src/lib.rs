@@ -9,6 +9,7 @@ pub mod blob;
 pub mod bvh_out;
 pub mod cli;
 pub mod eval;
+pub mod gltf_out;
 pub mod graph;
 pub mod index;
 pub mod ingest;

@@ -172,8 +172,8 @@ pub fn write(path: &Path, doc: &OutputJson) -> anyhow::Result<()> {
             }
             s.into_bytes()
         }
-        "bvh" => bail!(
-            "{}: BVH output is written by output::write_results (it needs the results' rotations)",
+        "bvh" | "glb" => bail!(
+            "{}: BVH and glTF output is written by output::write_results (it needs the results' rotations)",
             path.display()
         ),
         _ => bail!(
@@ -193,7 +193,7 @@ fn extension(path: &Path) -> String {
 
 fn no_rotations(path: &Path) -> anyhow::Error {
     anyhow::anyhow!(
-        "{}: BVH output needs joint rotations, and this graph has none (rebuild it with \
+        "{}: BVH and glTF output need joint rotations, and this graph has none (rebuild it with \
          `mograph build --rotations` from sources that share one hierarchy), or write .json or .csv",
         path.display()
     )
@@ -205,10 +205,10 @@ pub fn check_out(path: Option<&Path>, blob: &Blob) -> anyhow::Result<()> {
     let Some(path) = path else { return Ok(()) };
     match extension(path).as_str() {
         "json" | "csv" => Ok(()),
-        "bvh" if blob.rotations().is_some() => Ok(()),
-        "bvh" => Err(no_rotations(path)),
+        "bvh" | "glb" if blob.rotations().is_some() => Ok(()),
+        "bvh" | "glb" => Err(no_rotations(path)),
         _ => bail!(
-            "{}: unknown output format (use .json, .csv or .bvh)",
+            "{}: unknown output format (use .json, .csv, .bvh or .glb)",
             path.display()
         ),
     }
@@ -232,9 +232,9 @@ pub fn write_or_say(
     Ok(())
 }
 
-/// Writes `doc` like [`write`], or for `.bvh` one file per result on the blob's source
-/// skeleton: the best to `path`, result `r` (1-based, r > 1) to `STEM-r.bvh` beside it.
-/// Returns the files written.
+/// Writes `doc` like [`write`], or for `.bvh` and `.glb` (binary glTF) one file per
+/// result on the blob's source skeleton: the best to `path`, result `r` (1-based, r > 1)
+/// to `STEM-r.bvh` (`.glb`) beside it. Returns the files written.
 pub fn write_results(
     path: &Path,
     blob: &Blob,
@@ -242,7 +242,7 @@ pub fn write_results(
     motions: &[Motion],
 ) -> anyhow::Result<Vec<std::path::PathBuf>> {
     let ext = extension(path);
-    if ext != "bvh" {
+    if ext != "bvh" && ext != "glb" {
         write(path, doc)?;
         return Ok(vec![path.to_path_buf()]);
     }
@@ -258,17 +258,22 @@ pub fn write_results(
         let first = m.plan.segments().first().map_or(0, |s| s.first);
         let sk = crate::bvh_out::BvhSkeleton::for_frame(blob, first)
             .unwrap_or_else(|| crate::bvh_out::BvhSkeleton::from_blob(rot.skeleton()));
-        let text = crate::bvh_out::write_bvh(&sk, blob.fps(), q, root);
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("result");
+        let bytes = if ext == "glb" {
+            let name = format!("{stem} {}", r + 1);
+            crate::gltf_out::write_glb(&sk, blob.fps(), &name, q, root)?
+        } else {
+            crate::bvh_out::write_bvh(&sk, blob.fps(), q, root).into_bytes()
+        };
         let p = if r == 0 {
             path.to_path_buf()
         } else {
-            let stem = path
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("result");
-            path.with_file_name(format!("{stem}-{}.bvh", r + 1))
+            path.with_file_name(format!("{stem}-{}.{ext}", r + 1))
         };
-        crate::atomic::write(&p, text.as_bytes())?;
+        crate::atomic::write(&p, &bytes)?;
         written.push(p);
     }
     Ok(written)

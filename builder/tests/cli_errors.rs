@@ -197,25 +197,27 @@ fn queries_with_bad_graphs_and_poses() {
         let e = fails_cleanly(&[&args[..], &["--out", &txt]].concat());
         assert!(e.contains("unknown output format"), "{e}");
     }
-    // BVH from a graph without rotations is refused, naming what is missing.
+    // BVH or glTF from a graph without rotations is refused, naming what is missing.
     let plain = f.p("plain.mgb");
     let take = f.p("take.bvh");
     let built = mograph(&["build", &take, "--no-rotations", "--out", &plain]);
     assert!(built.status.success(), "{built:?}");
-    let e = fails_cleanly(&[
-        "complete",
-        "--graph",
-        &plain,
-        "--from",
-        &pose,
-        "--to",
-        &pose,
-        "--seconds",
-        "1",
-        "--out",
-        &f.p("res.bvh"),
-    ]);
-    assert!(e.contains("needs joint rotations"), "{e}");
+    for out in ["res.bvh", "res.glb"] {
+        let e = fails_cleanly(&[
+            "complete",
+            "--graph",
+            &plain,
+            "--from",
+            &pose,
+            "--to",
+            &pose,
+            "--seconds",
+            "1",
+            "--out",
+            &f.p(out),
+        ]);
+        assert!(e.contains("need joint rotations"), "{e}");
+    }
 }
 
 #[test]

@@ -91,6 +91,14 @@ fn demo_writes_its_results_and_previews() {
         "{said}"
     );
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), before);
+    // glTF: one binary file per result, the best at the name given.
+    let glb = out.join("c.glb").display().to_string();
+    let run = complete(&["-k", "2", "--out", &glb]);
+    assert!(run.status.success(), "{run:?}");
+    for name in ["c.glb", "c-2.glb"] {
+        let bytes = std::fs::read(out.join(name)).unwrap();
+        assert!(bytes.starts_with(b"glTF"), "{name} is not binary glTF");
+    }
     let plain = bvh("plain.bvh", &[]);
     let locked = bvh("locked.bvh", &["--lock-rotations"]);
     assert!(plain.starts_with("HIERARCHY") && locked.starts_with("HIERARCHY"));

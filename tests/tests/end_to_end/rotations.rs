@@ -155,17 +155,15 @@ fn blender_layout(text: &str) -> (usize, usize, usize) {
     (joints, channels, frames)
 }
 
-#[test]
-fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
-    let bytes = graph_with_rotations();
-    let blob = Blob::open(&bytes).unwrap();
-    let rot = blob.rotations().expect("rotations section");
-    let seq = seq_named(&blob, "131_01.bvh");
+/// The completion between frames 100 and 190 of 131_01 that plays them with no jump, and
+/// the take as read from its file at the graph's rate, on the graph's floor.
+fn clip_followed_without_a_jump(blob: &Blob) -> (query::Motion, ingest::Motion) {
+    let seq = seq_named(blob, "131_01.bvh");
     let (a, b) = (seq.first_frame + 100, seq.first_frame + 190);
     let motions = query::complete(
-        &blob,
-        &pose(&blob, a),
-        &pose(&blob, b),
+        blob,
+        &pose(blob, a),
+        &pose(blob, b),
         91,
         5,
         exact(),
@@ -173,17 +171,9 @@ fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
     )
     .unwrap();
     let m = motions
-        .iter()
+        .into_iter()
         .find(|m| m.plan.segments() == [Segment { first: a, last: b }])
         .expect("a result that plays frames 100..=190 of 131_01 with no jump");
-    let text = write_bvh(
-        &BvhSkeleton::from_blob(rot.skeleton()),
-        blob.fps(),
-        m.rotations.as_ref().unwrap(),
-        m.translations.as_ref().unwrap(),
-    );
-    assert_eq!(blender_layout(&text), (31, 96, 91));
-    let back = ingest::bvh::parse(Path::new("round_trip.bvh"), &text).expect("our parser reads it");
     let mut orig = ingest::load_file(
         &bundled().join("131_01.bvh"),
         &LoadOptions {
@@ -194,6 +184,23 @@ fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
     .unwrap();
     // The blob holds the take moved onto the common floor.
     ingest::floor::to_canonical_on_floor(&mut orig).unwrap();
+    (m, orig)
+}
+
+#[test]
+fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob.rotations().expect("rotations section");
+    let (m, orig) = clip_followed_without_a_jump(&blob);
+    let text = write_bvh(
+        &BvhSkeleton::from_blob(rot.skeleton()),
+        blob.fps(),
+        m.rotations.as_ref().unwrap(),
+        m.translations.as_ref().unwrap(),
+    );
+    assert_eq!(blender_layout(&text), (31, 96, 91));
+    let back = ingest::bvh::parse(Path::new("round_trip.bvh"), &text).expect("our parser reads it");
     assert_eq!(back.skeleton.names, orig.skeleton.names);
     assert_eq!(back.skeleton.parents, orig.skeleton.parents);
     assert_eq!(
@@ -235,6 +242,125 @@ fn bvh_round_trip_of_a_clip_followed_without_a_jump() {
     );
     assert!(worst_root < 1e-4, "{worst_root}");
     assert!(worst_pos < 1e-3, "{worst_pos}");
+}
+
+/// `a * b` for quaternions `[w, x, y, z]`.
+fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ]
+}
+
+/// `v` turned by the unit quaternion `q` (`[w, x, y, z]`).
+fn qrot(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let r = qmul(
+        qmul(q, [0.0, v[0], v[1], v[2]]),
+        [q[0], -q[1], -q[2], -q[3]],
+    );
+    [r[1], r[2], r[3]]
+}
+
+/// The `.glb` of that clip, read with the `gltf` crate (which checks the document) and
+/// played by forward kinematics written here from the glTF spec (node TRS, quaternions
+/// `[x, y, z, w]`, parents before children): every joint lands where the original take's
+/// own BVH puts it.
+#[test]
+fn gltf_plays_a_clip_followed_without_a_jump_like_its_take() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob.rotations().expect("rotations section");
+    let (m, orig) = clip_followed_without_a_jump(&blob);
+    let sk = BvhSkeleton::from_blob(rot.skeleton());
+    let glb = mograph::gltf_out::write_glb(
+        &sk,
+        blob.fps(),
+        "clip",
+        m.rotations.as_ref().unwrap(),
+        m.translations.as_ref().unwrap(),
+    )
+    .unwrap();
+    // For the Khronos validator, which `scripts/browser-test` runs over this folder.
+    let check = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/glb-check");
+    std::fs::create_dir_all(&check).unwrap();
+    std::fs::write(check.join("clip.glb"), &glb).unwrap();
+    let doc = gltf::Gltf::from_slice(&glb).expect("a valid glTF");
+    let bin = doc.blob.as_deref().expect("the GLB's binary chunk");
+    let n = orig.skeleton.len();
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    assert_eq!(nodes.len(), n);
+    // Names and hierarchy are the source's.
+    let mut parent = vec![None; n];
+    for node in &nodes {
+        assert_eq!(
+            node.name(),
+            Some(orig.skeleton.names[node.index()].as_str())
+        );
+        for c in node.children() {
+            parent[c.index()] = Some(node.index());
+        }
+    }
+    assert_eq!(parent, orig.skeleton.parents);
+    assert_eq!(doc.skins().next().unwrap().joints().count(), n);
+    // Each node's local translation and rotation per frame, from the one animation.
+    let frames = 91;
+    let mut t: Vec<Vec<[f64; 3]>> = nodes
+        .iter()
+        .map(|node| {
+            let (tr, _, _) = node.transform().decomposed();
+            vec![tr.map(|v| v as f64); frames]
+        })
+        .collect();
+    let mut q = vec![vec![[1.0, 0.0, 0.0, 0.0]; frames]; n];
+    let anim = doc.animations().next().expect("an animation");
+    for ch in anim.channels() {
+        let j = ch.target().node().index();
+        let reader = ch.reader(|_| Some(bin));
+        let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+        assert_eq!(times.len(), frames);
+        assert!((times[frames - 1] - 90.0 / blob.fps()).abs() < 1e-5);
+        match reader.read_outputs().unwrap() {
+            gltf::animation::util::ReadOutputs::Rotations(r) => {
+                for (f, v) in r.into_f32().enumerate() {
+                    q[j][f] = [v[3] as f64, v[0] as f64, v[1] as f64, v[2] as f64];
+                }
+            }
+            gltf::animation::util::ReadOutputs::Translations(r) => {
+                for (f, v) in r.enumerate() {
+                    t[j][f] = v.map(|x| x as f64);
+                }
+            }
+            _ => panic!("only rotations and translations are animated"),
+        }
+    }
+    let mut worst = 0.0f64;
+    for f in 0..frames {
+        let mut world_q = vec![[1.0, 0.0, 0.0, 0.0]; n];
+        let mut world_p = vec![[0.0f64; 3]; n];
+        for j in 0..n {
+            (world_q[j], world_p[j]) = match parent[j] {
+                None => (q[j][f], t[j][f]),
+                Some(p) => {
+                    let o = qrot(world_q[p], t[j][f]);
+                    let wp = world_p[p];
+                    (
+                        qmul(world_q[p], q[j][f]),
+                        [wp[0] + o[0], wp[1] + o[1], wp[2] + o[2]],
+                    )
+                }
+            };
+            let want = orig.frame(100 + f)[j];
+            let d = (0..3)
+                .map(|k| (world_p[j][k] - want[k] as f64).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            worst = worst.max(d);
+        }
+    }
+    eprintln!("glTF: worst joint position {:.3} mm", worst * 1e3);
+    assert!(worst < 1e-3, "a joint {worst} m from the take's");
 }
 
 /// Completions between database frames `pairs` (start and end rotations given, as the
