@@ -20,6 +20,7 @@ fn demo_writes_its_results_and_previews() {
         "completion.png",
         "completion.gif",
         "completion.bvh",
+        "completion.glb",
         "prediction.json",
         "prediction.png",
         "prediction.gif",

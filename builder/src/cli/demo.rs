@@ -120,7 +120,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         if blob.rotations().is_some() {
             let best = done.get(..1).unwrap_or(&[]);
             output::write_results(&args.out.join("completion.bvh"), &blob, &doc, best)?;
-            wrote.push("completion.bvh");
+            output::write_results(&args.out.join("completion.glb"), &blob, &doc, best)?;
+            wrote.extend(["completion.bvh", "completion.glb"]);
         }
     }
 
