@@ -1,6 +1,6 @@
 //! Writing binary glTF 2.0 (`.glb`): a result's source-skeleton rotations as an animated
-//! node hierarchy, for engines and tools that import glTF (Godot, Unreal's glTF importer,
-//! three.js, Blender).
+//! node hierarchy, for engines and tools that import glTF. Checked by the Khronos
+//! validator and by forward kinematics against the source take (no engine is tried).
 //!
 //! One node per source joint, named as in the source and nested as its hierarchy, at its
 //! rest offset (metres; glTF and the project are both Y up and right-handed); a skin lists
