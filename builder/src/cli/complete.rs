@@ -50,7 +50,7 @@ pub struct CompleteArgs {
     /// `--place-end`, else 0).
     #[arg(long)]
     pub placement_weight: Option<f32>,
-    /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
+    /// Output file (.json, .csv, or .bvh / .glb: one file per result, needs a blob with rotations).
     /// Without it the results are only summarized on the terminal.
     #[arg(long, short)]
     pub out: Option<PathBuf>,

@@ -34,7 +34,7 @@ pub struct PredictArgs {
     /// Exact pose search for the start candidates.
     #[arg(long)]
     pub exact: bool,
-    /// Output file (.json, .csv, or .bvh: one file per result, needs a blob with rotations).
+    /// Output file (.json, .csv, or .bvh / .glb: one file per result, needs a blob with rotations).
     /// Without it the results are only summarized on the terminal.
     #[arg(long, short)]
     pub out: Option<PathBuf>,
