@@ -68,11 +68,15 @@ pub fn load_canonical(path: &Path, blob: &Blob) -> anyhow::Result<Vec<[f32; 3]>>
 /// [`load_canonical`] reads them for `blob`, or from the graph's take of that name.
 pub fn load_frames(r: &FrameRef, blob: &Blob, count: usize) -> anyhow::Result<Vec<[f32; 3]>> {
     let fps = blob.fps();
-    let (pos, what) = match graph_take(blob, r)? {
-        Some(take) => (take_frames(blob, &take)?, "the graph's take"),
-        None => (load_canonical(&r.path, blob)?, "the file"),
+    // A file is read onto the canonical skeleton; a take is the blob's own poses.
+    let (pos, what, j) = match graph_take(blob, r)? {
+        Some(take) => (take_frames(blob, &take)?, "the graph's take", blob.joints()),
+        None => (
+            load_canonical(&r.path, blob)?,
+            "the file",
+            canonical::JOINTS.len(),
+        ),
     };
-    let j = canonical::JOINTS.len();
     let frames = pos.len() / j;
     if r.frame >= frames {
         bail!(

@@ -566,6 +566,16 @@ fn poses_can_come_from_the_graphs_own_takes() {
     let json = mograph(&["inspect", &g, "--json"]);
     let json: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
     assert_eq!(json["takes"][0]["name"], f.p("take.bvh").as_str(), "{json}");
+    // A take's poses are the graph's own, on its own skeleton (3 joints in this one).
+    let tiny = f.p("graph.mgb");
+    let json = mograph(&["inspect", &tiny, "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let name = json["takes"][0]["name"].as_str().unwrap().to_string();
+    assert!(!Path::new(&name).exists(), "{name}");
+    let run = mograph(&["search", "--graph", &tiny, "--pose", &format!("{name}@5")]);
+    let said = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{run:?}");
+    assert!(said.contains(&format!("{name}@5")), "{said}");
     // Neither a file nor a take, or a frame past the take's end: one clear line each.
     let e = fails_cleanly(&["search", "--graph", &g, "--pose", &f.at("nope.bvh", 3)]);
     assert!(e.contains("no such file, and the graph has no take"), "{e}");
