@@ -130,6 +130,33 @@ impl Lcg {
     }
 }
 
+/// FNV-1a over the found paths (every segment and the cost's bits, in result order): two
+/// runs with the same fingerprint returned the same answers, so a change meant only to be
+/// faster can be checked on the bench's own queries.
+#[derive(Default)]
+struct Fingerprint(u64);
+
+impl Fingerprint {
+    fn word(&mut self, w: u32) {
+        if self.0 == 0 {
+            self.0 = 0xcbf2_9ce4_8422_2325;
+        }
+        for b in w.to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    fn plans(&mut self, plans: &[PathPlan]) {
+        self.word(plans.len() as u32);
+        for p in plans {
+            for s in p.segments() {
+                self.word(s.first);
+                self.word(s.last);
+            }
+            self.word(p.cost.to_bits());
+        }
+    }
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     if v.is_empty() {
@@ -217,6 +244,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
 
     let mut sweep_rows = Vec::new();
     let mut last_blob: Option<Vec<u8>> = None;
+    let mut fingerprints = Vec::new();
     println!("\n| graph | frames | nodes | build s | exact QPS | hashed QPS | speed-up | recall@10 | completion median ms | p90 ms | found | arena KiB |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let fractions = if prebuilt.is_some() {
@@ -270,6 +298,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         let mut arena = vec![0u8; arena_bytes];
         let mut times = Vec::new();
         let mut found = 0;
+        let mut answers = Fingerprint::default();
         for (s, e) in &pairs {
             let mut plans = [PathPlan::default(); 10];
             let t = Instant::now();
@@ -285,7 +314,9 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("{e}"))?;
             times.push(t.elapsed().as_secs_f64() * 1e3);
             found += (n > 0) as usize;
+            answers.plans(&plans[..n]);
         }
+        fingerprints.push(format!("{:.0}%: {:016x}", frac * 100.0, answers.0));
         println!(
             "| {:.0}% | {} | {} | {:.1} | {:.0} | {:.0} | {:.0}x | {:.3} | {:.2} | {:.2} | {}/{} | {} |",
             frac * 100.0,
@@ -303,6 +334,11 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             arena_bytes / 1024
         );
     }
+    println!(
+        "\nCompletion answers, fingerprint of every path's segments and cost (a speed change \
+         that keeps the answers keeps it): {}",
+        fingerprints.join(", ")
+    );
     if let Some(b) = &last_blob {
         predictions(b, &test, a.predictions, &mut rng)?;
     }
@@ -347,8 +383,8 @@ fn predictions(
         horizon, count
     );
     println!(
-        "| J | futures returned (mean) | queries with all 50 | APD m | search median ms |\n\
-         |---|---|---|---|---|"
+        "| J | futures returned (mean) | queries with all 50 | APD m | search median ms | answers |\n\
+         |---|---|---|---|---|---|"
     );
     for jumps in [0u8, 2, 4, 6] {
         let options = PredictionOptions {
@@ -356,6 +392,7 @@ fn predictions(
             ..Default::default()
         };
         let (mut n_sum, mut full, mut apd_sum, mut times) = (0usize, 0usize, 0.0f64, Vec::new());
+        let mut answers = Fingerprint::default();
         for h in &histories {
             let t = Instant::now();
             let bytes = PredictionJob::arena_bytes(&options)
@@ -372,6 +409,7 @@ fn predictions(
             .run(&mut Arena::new(&mut arena))
             .map_err(|e| anyhow::anyhow!("{e}"))?;
             times.push(t.elapsed().as_secs_f64() * 1e3);
+            answers.plans(&plans[..n]);
             let futures = crate::query::restore_all(
                 &blob,
                 &plans[..n],
@@ -391,10 +429,11 @@ fn predictions(
             apd_sum += metrics::apd(&refs);
         }
         println!(
-            "| {jumps} | {:.1} | {full} of {count} | {:.3} | {:.2} |",
+            "| {jumps} | {:.1} | {full} of {count} | {:.3} | {:.2} | {:016x} |",
             n_sum as f64 / count as f64,
             apd_sum / count as f64,
-            median(&mut times)
+            median(&mut times),
+            answers.0
         );
     }
     Ok(())
