@@ -21,7 +21,7 @@
 //! `max_frames / stride + 2` nodes and their edges, plus `|T|` end checks per entry.
 
 use super::bound::{Target, NO_FRAMES, UNREACHABLE};
-use super::heap::{finite_cost, push_lazy, sort_by, visit_ascending_by, Costed};
+use super::heap::{finite_cost, push_lazy, visit_ascending_by, Costed};
 use super::placement::{self, PlacementCost};
 use super::plan::{PathPlan, Segment, MAX_JUMPS};
 use super::slide::{self, SlideCost};
@@ -464,7 +464,7 @@ pub fn search(
             let from = h.saturating_mul(cap);
             if let Some(d) = done.get_mut(from..from.saturating_add(cap)) {
                 if let Some(d) = d.get_mut(..*len) {
-                    sort_by(d, cheaper);
+                    d.sort_unstable_by(cheaper);
                 }
             }
         }
@@ -545,8 +545,13 @@ pub fn search(
 /// Sorts a level's entries by their state (frame entered, frames played before it), cheapest
 /// first within a state, and keeps the cheapest of each state; equally cheap twins are told
 /// apart by parent, so which one stays never depends on the sort. Returns how many are kept.
+///
+/// The order compares every field that tells two entries apart (`seq` follows from
+/// `entry_frame`), so core's in-place unstable sort gives the one order any sort would; it
+/// took a hand-written heapsort's place, whose twice as many comparisons of these five keys
+/// were a fifth of a completion's instructions (BENCHMARKS.md, session 23).
 fn drop_twins(level: &mut [Entry]) -> usize {
-    sort_by(level, |a, b| {
+    level.sort_unstable_by(|a, b| {
         a.entry_frame
             .cmp(&b.entry_frame)
             .then(a.frames_before.cmp(&b.frames_before))

@@ -115,6 +115,14 @@ fn mark_before(
 /// Stored for nodes from which no target can be reached.
 pub const NO_FRAMES: u32 = u32::MAX;
 
+/// The scratch [`frames_to_targets`] works in: one byte per take, one `u32` per node.
+pub struct FrameBoundScratch<'a> {
+    /// One per take.
+    pub dirty: &'a mut [u8],
+    /// One per node.
+    pub via: &'a mut [u32],
+}
+
 /// Fills `frames[n]` with a lower bound on the frames a path needs from entering node `n`
 /// to finishing on a target (first frame of the entry included, the target frame too), or
 /// [`NO_FRAMES`] when it needs more than `cap` frames (the longest acceptable path).
@@ -127,7 +135,9 @@ pub const NO_FRAMES: u32 = u32::MAX;
 /// the work follows the frontier instead of the whole graph; `cap` stops the frontier at
 /// the longest useful length. Values only ever come down to lengths of real paths, and
 /// any count of sweeps leaves a valid lower bound on the paths with at most `rounds`
-/// jumps, which is what the beam prunes with. `dirty` is scratch, one byte per take.
+/// jumps, which is what the beam prunes with. `dirty` is scratch, one byte per take;
+/// `via` is scratch, one per node: the best F over the node's transitions, kept up to date
+/// as F comes down, so a sweep reads it instead of walking every exit's transitions again.
 pub fn frames_to_targets(
     blob: &Blob,
     targets: &[Target],
@@ -135,10 +145,12 @@ pub fn frames_to_targets(
     min_segment: u32,
     cap: u32,
     frames: &mut [u32],
-    dirty: &mut [u8],
+    scratch: FrameBoundScratch<'_>,
 ) {
+    let FrameBoundScratch { dirty, via } = scratch;
     frames.fill(NO_FRAMES);
     dirty.fill(0);
+    via.fill(NO_FRAMES);
     for t in targets {
         let Some(seq) = blob.sequence(t.seq as usize) else {
             continue;
@@ -152,7 +164,7 @@ pub fn frames_to_targets(
             };
             if t.frame >= e && t.frame.saturating_sub(e) < cap {
                 *slot = (*slot).min(t.frame.saturating_sub(e).saturating_add(1));
-                mark_neighbours(blob, n, dirty);
+                mark_neighbours(blob, n, *slot, dirty, via);
             }
         }
     }
@@ -173,7 +185,7 @@ pub fn frames_to_targets(
             let Some(seq) = blob.sequence(s) else {
                 continue;
             };
-            if sweep_take(blob, &seq, min_segment, cap, frames, dirty) {
+            if sweep_take(blob, &seq, min_segment, cap, frames, dirty, via) {
                 any = true;
             }
         }
@@ -187,10 +199,14 @@ pub fn frames_to_targets(
 }
 
 /// Flags for the next sweep every take with a transition into node `n`, whose bound just
-/// came down (transitions are symmetric, so these are the takes `n` links to). Only the
-/// changed nodes' neighbours can improve, so nothing else is swept again.
-fn mark_neighbours(blob: &Blob, n: u32, dirty: &mut [u8]) {
+/// came down to `f` (transitions are symmetric, so these are the takes `n` links to), and
+/// lowers those nodes' `via` to `f`. Only the changed nodes' neighbours can improve, so
+/// nothing else is swept again.
+fn mark_neighbours(blob: &Blob, n: u32, f: u32, dirty: &mut [u8], via: &mut [u32]) {
     for target in blob.transition_targets(n) {
+        if let Some(v) = via.get_mut(target as usize) {
+            *v = (*v).min(f);
+        }
         if let Some(t) = blob.node_sequence_index(target) {
             if let Some(d) = dirty.get_mut(t as usize) {
                 // Not yet swept this round (1) stays 1; otherwise sweep next round.
@@ -203,7 +219,8 @@ fn mark_neighbours(blob: &Blob, n: u32, dirty: &mut [u8]) {
 }
 
 /// One backward pass over a take: F(m) <- min(F(m), min over exits x at least
-/// `min_segment` after m of frame(x) - frame(m) + best F over x's transitions).
+/// `min_segment` after m of frame(x) - frame(m) + via(x)), where via(x), the best F over
+/// x's transitions, is read when x is first admitted, as it stands then.
 fn sweep_take(
     blob: &Blob,
     seq: &crate::blob::SequenceRef,
@@ -211,6 +228,7 @@ fn sweep_take(
     cap: u32,
     frames: &mut [u32],
     dirty: &mut [u8],
+    via: &mut [u32],
 ) -> bool {
     let mut changed = false;
     let first = seq.first_node;
@@ -231,15 +249,9 @@ fn sweep_take(
             if (fx as u64) < (e as u64).saturating_add(min_segment as u64) {
                 break;
             }
-            let mut via = u64::MAX;
-            for target in blob.transition_targets(x as u32) {
-                let f = frames.get(target as usize).copied().unwrap_or(NO_FRAMES);
-                if f != NO_FRAMES {
-                    via = via.min(f as u64);
-                }
-            }
-            if via != u64::MAX {
-                best = best.min((fx as u64).saturating_add(via));
+            let v = via.get(x as usize).copied().unwrap_or(NO_FRAMES);
+            if v != NO_FRAMES {
+                best = best.min((fx as u64).saturating_add(v as u64));
             }
             x = x.saturating_sub(1);
         }
@@ -253,7 +265,7 @@ fn sweep_take(
                 if cand < *slot as u64 {
                     *slot = cand as u32;
                     changed = true;
-                    mark_neighbours(blob, m as u32, dirty);
+                    mark_neighbours(blob, m as u32, cand as u32, dirty, via);
                 }
             }
         }

@@ -1,7 +1,7 @@
 //! Completion: several different motions from a start pose to an end pose in a given time.
 
 use super::beam::{self, BeamParams, Entry, Goal};
-use super::bound::{frames_to_targets, jumps_to_targets, Target};
+use super::bound::{frames_to_targets, jumps_to_targets, FrameBoundScratch, Target};
 use super::heap::finite_cost;
 use super::placement::PlacementCost;
 use super::plan::PathPlan;
@@ -172,6 +172,7 @@ impl CompletionJob<'_, '_, '_> {
         p.take::<u8>(blob.nodes());
         p.take::<u32>(blob.nodes());
         p.take::<u8>(blob.sequence_count());
+        p.take::<u32>(blob.nodes());
         if options.slide_weight > 0.0 {
             p.take::<f32>(options.end_candidates as usize);
         }
@@ -259,6 +260,7 @@ impl CompletionJob<'_, '_, '_> {
         let max_frames = libm::floorf(f * (1.0 + tol)) as u32;
         let min_frames_to = arena.take::<u32>(blob.nodes())?;
         let dirty = arena.take::<u8>(blob.sequence_count())?;
+        let via = arena.take::<u32>(blob.nodes())?;
         frames_to_targets(
             blob,
             targets,
@@ -266,7 +268,7 @@ impl CompletionJob<'_, '_, '_> {
             o.min_segment as u32,
             max_frames,
             min_frames_to,
-            dirty,
+            FrameBoundScratch { dirty, via },
         );
         let slide = if o.slide_weight > 0.0 {
             let at = arena.take::<f32>(targets.len())?;

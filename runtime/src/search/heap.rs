@@ -135,20 +135,6 @@ fn heapify_by<T: Copy, F: Fn(&T, &T) -> bool>(v: &mut [T], above: &F) {
     }
 }
 
-/// Sorts `v` ascending by `cmp` in place (heapsort: O(n log n), no allocation, and a few
-/// hundred bytes of code where `core`'s sorts would add kilobytes to the WASM module).
-/// With a total order `cmp` the result does not depend on the algorithm.
-pub fn sort_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering>(v: &mut [T], cmp: F) {
-    let above = |a: &T, b: &T| cmp(a, b) == core::cmp::Ordering::Greater;
-    heapify_by(v, &above);
-    let mut end = v.len();
-    while end > 1 {
-        end = end.saturating_sub(1);
-        v.swap(0, end);
-        sift_down_by(v, 0, end, &above);
-    }
-}
-
 /// Visits the items of `v` smallest first by `cmp` until `visit` returns false: a heap is
 /// built in O(n) and each visited item costs O(log n), so taking the first few of many is
 /// cheap. `v` is left in heap order, its visited items at the end.
@@ -226,7 +212,7 @@ mod tests {
             n < 3
         });
         assert_eq!(seen, [C(0.5), C(1.0), C(2.0)]);
-        sort_by(&mut v, cmp);
+        v.sort_unstable_by(cmp);
         assert_eq!(v, [0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 8.0, 9.0].map(C));
     }
 

@@ -340,11 +340,11 @@ fn prediction_fills_more_of_k_and_spreads_more_with_jumps() {
 /// The per-query frame bound must cover every node the jump bound says can reach the
 /// targets: a node left at `NO_FRAMES` is pruned by the beam as "too late", so a bound
 /// that stopped at the targets' own takes (as it once did) silently finds no path that
-/// needs two or more jumps.
+/// needs two or more jumps. Its `via` scratch must end up as what it stands for.
 #[test]
 fn frame_bound_covers_every_node_the_jump_bound_reaches() {
     use mograph_runtime::search::bound::{
-        frames_to_targets, jumps_to_targets, Target, NO_FRAMES, UNREACHABLE,
+        frames_to_targets, jumps_to_targets, FrameBoundScratch, Target, NO_FRAMES, UNREACHABLE,
     };
     let bytes = graph_without_held_out();
     let blob = Blob::open(&bytes).unwrap();
@@ -361,6 +361,7 @@ fn frame_bound_covers_every_node_the_jump_bound_reaches() {
         jumps_to_targets(&blob, &[t], jumps, 10, &mut dist);
         let mut frames = vec![0u32; blob.nodes()];
         let mut dirty = vec![0u8; blob.sequence_count()];
+        let mut via = vec![0u32; blob.nodes()];
         frames_to_targets(
             &blob,
             &[t],
@@ -368,9 +369,20 @@ fn frame_bound_covers_every_node_the_jump_bound_reaches() {
             10,
             u32::MAX / 4,
             &mut frames,
-            &mut dirty,
+            FrameBoundScratch {
+                dirty: &mut dirty,
+                via: &mut via,
+            },
         );
         for n in 0..blob.nodes() {
+            // The sweeps read `via` instead of each exit's transitions: it must hold the
+            // best bound over the node's transitions as they stand at the end.
+            let best = blob
+                .transition_targets(n as u32)
+                .map(|t| frames[t as usize])
+                .min()
+                .unwrap_or(NO_FRAMES);
+            assert_eq!(via[n], best, "node {n}: via is stale");
             if dist[n] != UNREACHABLE {
                 assert_ne!(
                     frames[n], NO_FRAMES,
