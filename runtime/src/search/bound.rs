@@ -49,6 +49,12 @@ pub fn jumps_to_targets(
                 continue;
             }
             for target in blob.transition_targets(m as u32) {
+                // Marked nodes form a prefix of their take: once `target` is marked, so is
+                // everything before it, which is all this edge could add. By far the
+                // commonest case after the first levels, and one byte to read.
+                if dist.get(target as usize).is_some_and(|&d| d != UNREACHABLE) {
+                    continue;
+                }
                 // By symmetry `target -> m` is a transition too.
                 let Some(f) = blob.node_frame(target) else {
                     continue;
