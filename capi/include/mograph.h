@@ -318,7 +318,7 @@ enum MographStatus mograph_blob_pose(const struct MographBlob *h,
                                      float *out,
                                      size_t out_len);
 
-// Writes the default hashed search (3 clusters, 256 re-ranked) into `*out`.
+// Writes the default hashed search (3 clusters probed, 512 re-ranked) into `*out`.
 //
 // # Safety
 // `out` is NULL or points to a writable [`MographSearch`].

@@ -575,7 +575,7 @@ const _: () = assert!(align_of::<MographMatch>() == align_of::<PoseMatch>());
 const _: () = assert!(offset_of!(MographMatch, frame) == offset_of!(PoseMatch, frame));
 const _: () = assert!(offset_of!(MographMatch, distance) == offset_of!(PoseMatch, distance));
 
-/// Writes the default hashed search (3 clusters, 256 re-ranked) into `*out`.
+/// Writes the default hashed search (3 clusters probed, 512 re-ranked) into `*out`.
 ///
 /// # Safety
 /// `out` is NULL or points to a writable [`MographSearch`].

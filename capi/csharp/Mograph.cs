@@ -1,0 +1,583 @@
+// C# binding of the mograph runtime's C ABI (capi/include/mograph.h, ABI version 2), for
+// Unity and any .NET or Mono host. One file, no unsafe code, no dependencies.
+//
+// Native library: the `mograph-capi` crate's cdylib (`libmograph_capi.so`,
+// `mograph_capi.dll`, `libmograph_capi.dylib`). In Unity put it under Assets/Plugins for
+// each platform; on iOS (a static library) define MOGRAPH_STATIC so the calls bind to
+// "__Internal".
+//
+// Two layers:
+// - `Mograph.Native`: the C functions and structs one to one (blittable where C is, the
+//   same field order and sizes; `capi/tests/csharp.rs` checks them against the header).
+// - `Mograph.Graph`: an opened blob with the queries as methods. It pins the blob bytes for
+//   its lifetime (the runtime borrows them, it never copies), keeps one arena that grows to
+//   the largest query asked so far, and turns every status other than OK into a
+//   `MographException` carrying the runtime's own message.
+//
+// Poses are flat float arrays: x, y, z per joint (metres, Y up), `Graph.Joints` joints.
+// Checked by capi/tests/csharp.rs: compiled with mcs and run under mono on the golden
+// queries, the same answers as the C program, the WASM module and the firmware.
+
+using System;
+using System.Runtime.InteropServices;
+
+namespace Mograph
+{
+    /// <summary>Status of every call that can fail (MographStatus).</summary>
+    public enum Status : int
+    {
+        Ok = 0,
+        NullPointer = 1,
+        Misaligned = 2,
+        BadLength = 3,
+        OutOfRange = 4,
+        BlobTooShort = 10,
+        BlobBadMagic = 11,
+        BlobVersion = 12,
+        BlobHeader = 13,
+        BlobChecksum = 14,
+        BlobSchema = 15,
+        BlobSections = 16,
+        BlobCount = 17,
+        BlobInvalid = 18,
+        ArenaTooSmall = 20,
+        OutputTooSmall = 21,
+        BadPose = 22,
+        BadOption = 23,
+        NoIndex = 24,
+    }
+
+    /// <summary>A call returned a status other than OK; Message is the runtime's text.</summary>
+    public sealed class MographException : Exception
+    {
+        public readonly Status Status;
+
+        public MographException(Status status, string what)
+            : base(what + ": " + Native.Message(status) + " (status " + (int)status + ")")
+        {
+            Status = status;
+        }
+    }
+
+    /// <summary>One take of the database (MographSequence).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct Take
+    {
+        public uint FirstFrame;
+        public uint Frames;
+        public uint FirstNode;
+        public uint Nodes;
+    }
+
+    /// <summary>How candidates are searched (MographSearch): mode 0 exact, 1 hashed.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct SearchMode
+    {
+        public uint Mode;
+        public uint Probes;
+        public uint Rerank;
+
+        public static SearchMode Exact { get { return new SearchMode { Mode = 0 }; } }
+
+        public static SearchMode Hashed(uint probes, uint rerank)
+        {
+            return new SearchMode { Mode = 1, Probes = probes, Rerank = rerank };
+        }
+
+        /// <summary>The runtime's default hashed search.</summary>
+        public static SearchMode Default
+        {
+            get
+            {
+                SearchMode s;
+                Native.Check(Native.mograph_search_default(out s), "mograph_search_default");
+                return s;
+            }
+        }
+    }
+
+    /// <summary>One pose-search match (MographMatch).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct PoseMatch
+    {
+        /// <summary>Global database frame.</summary>
+        public uint Frame;
+        /// <summary>Aligned root-mean-square joint distance, metres.</summary>
+        public float Distance;
+    }
+
+    /// <summary>A run of database frames [First, Last] of one take.</summary>
+    public struct Segment
+    {
+        public uint First;
+        public uint Last;
+    }
+
+    /// <summary>
+    /// A found path (MographPath): segments played one after another, a jump between each.
+    /// Pass it back to Graph.Restore as it is.
+    /// </summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct MotionPath
+    {
+        public const int MaxSegments = 16;
+
+        // segments[16] of the C struct, as first, last pairs (the marshaller copies it).
+        [MarshalAs(UnmanagedType.ByValArray, SizeConst = 2 * MaxSegments)]
+        private uint[] segments;
+
+        /// <summary>Segments used (jumps + 1).</summary>
+        public uint Count;
+        /// <summary>Total cost of the path.</summary>
+        public float Cost;
+
+        public int Jumps { get { return Count > 0 ? (int)Count - 1 : 0; } }
+
+        public Segment GetSegment(int i)
+        {
+            if (i < 0 || i >= Count || segments == null)
+                throw new ArgumentOutOfRangeException("i");
+            return new Segment { First = segments[2 * i], Last = segments[2 * i + 1] };
+        }
+
+        /// <summary>Database frames played before retiming.</summary>
+        public uint NaturalFrames
+        {
+            get
+            {
+                uint n = 0;
+                for (int i = 0; i < Count; i++)
+                {
+                    Segment s = GetSegment(i);
+                    n += s.Last - s.First + 1;
+                }
+                return n;
+            }
+        }
+
+        internal static MotionPath Empty()
+        {
+            return new MotionPath { segments = new uint[2 * MaxSegments] };
+        }
+    }
+
+    /// <summary>Options of a completion (MographCompletionOptions, 60 bytes).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct CompletionOptions
+    {
+        public uint MaxJumps;
+        public uint Beam;
+        public uint StartCandidates;
+        public uint EndCandidates;
+        public uint CandidatePool;
+        public SearchMode Search;
+        public float SpeedTolerance;
+        public uint MinSegment;
+        public float MaxOverlap;
+        public float DurationWeight;
+        public uint Finished;
+        public float SlideWeight;
+        public float PlacementWeight;
+
+        /// <summary>The runtime's defaults (the paper's values): start from these.</summary>
+        public static CompletionOptions Default
+        {
+            get
+            {
+                CompletionOptions o;
+                Native.Check(Native.mograph_completion_options_default(out o),
+                    "mograph_completion_options_default");
+                return o;
+            }
+        }
+    }
+
+    /// <summary>Options of a prediction (MographPredictionOptions, 48 bytes).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct PredictionOptions
+    {
+        public uint MaxJumps;
+        public uint Beam;
+        public uint StartCandidates;
+        public uint StartPool;
+        public SearchMode Search;
+        public float Alpha;
+        public uint MinSegment;
+        public float MaxOverlap;
+        public uint Finished;
+        public uint SpreadPool;
+
+        public static PredictionOptions Default
+        {
+            get
+            {
+                PredictionOptions o;
+                Native.Check(Native.mograph_prediction_options_default(out o),
+                    "mograph_prediction_options_default");
+                return o;
+            }
+        }
+    }
+
+    /// <summary>Options of a restore (MographRestoreOptions, 48 bytes).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct RestoreOptions
+    {
+        public uint Blend;
+        public float SmoothSigma;
+        public uint SmoothRadius;
+        /// <summary>0 the blob's network when it has one, 1 the network, 2 the blend.</summary>
+        public uint Transition;
+        public uint FootLock;
+        public float ContactHeight;
+        public float ContactSpeed;
+        public uint LockBlend;
+        public float LockRadius;
+        public uint FootLockRotations;
+        /// <summary>rad/s; float.PositiveInfinity for no limit.</summary>
+        public float KneeRate;
+        public uint PlaceEnd;
+
+        public static RestoreOptions Default
+        {
+            get
+            {
+                RestoreOptions o;
+                Native.Check(Native.mograph_restore_options_default(out o),
+                    "mograph_restore_options_default");
+                return o;
+            }
+        }
+    }
+
+    /// <summary>A restore onto the source skeleton: rotations and translations per frame.</summary>
+    public sealed class Rotations
+    {
+        /// <summary>Frames * SourceJoints quaternions, w, x, y, z (local rotations).</summary>
+        public float[] Quaternions;
+        /// <summary>Frames * slots points: the root's translation, then each animated joint's.</summary>
+        public float[] Translations;
+        public int Frames;
+    }
+
+    /// <summary>The C functions, one to one. Prefer Graph unless you manage memory yourself.</summary>
+    public static class Native
+    {
+#if MOGRAPH_STATIC
+        public const string Library = "__Internal";
+#else
+        public const string Library = "mograph_capi";
+#endif
+        /// <summary>The header's MOGRAPH_ABI_VERSION this binding was written for.</summary>
+        public const uint AbiVersion = 2;
+
+        [DllImport(Library)] public static extern IntPtr mograph_error_message(int code);
+        [DllImport(Library)] public static extern uint mograph_abi_version();
+        [DllImport(Library)] public static extern IntPtr mograph_version();
+        [DllImport(Library)] public static extern UIntPtr mograph_blob_size();
+        [DllImport(Library)] public static extern UIntPtr mograph_blob_align();
+        [DllImport(Library)]
+        public static extern Status mograph_blob_open(IntPtr bytes, UIntPtr len, IntPtr mem,
+            UIntPtr memLen, out IntPtr handle);
+        [DllImport(Library)] public static extern uint mograph_blob_joints(IntPtr h);
+        [DllImport(Library)] public static extern uint mograph_blob_frames(IntPtr h);
+        [DllImport(Library)] public static extern uint mograph_blob_nodes(IntPtr h);
+        [DllImport(Library)] public static extern float mograph_blob_fps(IntPtr h);
+        [DllImport(Library)] public static extern float mograph_blob_floor_height(IntPtr h);
+        [DllImport(Library)] public static extern uint mograph_blob_sequences(IntPtr h);
+        [DllImport(Library)]
+        public static extern Status mograph_blob_sequence(IntPtr h, uint index, out Take seq);
+        [DllImport(Library)]
+        public static extern Status mograph_blob_parents(IntPtr h, [Out] int[] parents, UIntPtr cap);
+        [DllImport(Library)]
+        public static extern Status mograph_blob_pose(IntPtr h, uint frame, [Out] float[] pose,
+            UIntPtr len);
+        [DllImport(Library)] public static extern Status mograph_search_default(out SearchMode s);
+        [DllImport(Library)]
+        public static extern UIntPtr mograph_pose_search_arena_bytes(ref SearchMode s);
+        [DllImport(Library)]
+        public static extern Status mograph_pose_search(IntPtr h, float[] pose, UIntPtr poseLen,
+            ref SearchMode s, [Out] byte[] arena, UIntPtr arenaLen, [Out] PoseMatch[] outMatches,
+            UIntPtr cap, out UIntPtr count);
+        [DllImport(Library)]
+        public static extern Status mograph_completion_options_default(out CompletionOptions o);
+        [DllImport(Library)]
+        public static extern UIntPtr mograph_completion_arena_bytes(IntPtr h, ref CompletionOptions o);
+        [DllImport(Library)]
+        public static extern Status mograph_complete(IntPtr h, float[] start, float[] end,
+            UIntPtr poseLen, uint frames, ref CompletionOptions o, [Out] byte[] arena,
+            UIntPtr arenaLen, [In, Out] MotionPath[] paths, UIntPtr cap, out UIntPtr found);
+        [DllImport(Library)]
+        public static extern Status mograph_prediction_options_default(out PredictionOptions o);
+        [DllImport(Library)]
+        public static extern UIntPtr mograph_prediction_arena_bytes(ref PredictionOptions o);
+        [DllImport(Library)]
+        public static extern UIntPtr mograph_prediction_cache_bytes(IntPtr h,
+            ref PredictionOptions o, UIntPtr k);
+        [DllImport(Library)]
+        public static extern Status mograph_predict(IntPtr h, float[] history, UIntPtr historyLen,
+            uint horizon, ref PredictionOptions o, [Out] byte[] arena, UIntPtr arenaLen,
+            [In, Out] MotionPath[] paths, UIntPtr cap, out UIntPtr found);
+        [DllImport(Library)]
+        public static extern Status mograph_restore_options_default(out RestoreOptions o);
+        [DllImport(Library)]
+        public static extern UIntPtr mograph_restore_arena_bytes(IntPtr h, ref MotionPath p, uint frames);
+        [DllImport(Library)]
+        public static extern Status mograph_restore(IntPtr h, ref MotionPath p, float[] start,
+            float[] end, UIntPtr poseLen, ref RestoreOptions o, [Out] byte[] arena,
+            UIntPtr arenaLen, [Out] float[] frames, UIntPtr framesLen);
+        [DllImport(Library)] public static extern uint mograph_blob_source_joints(IntPtr h);
+        [DllImport(Library)] public static extern uint mograph_blob_translation_slots(IntPtr h);
+        [DllImport(Library)]
+        public static extern Status mograph_blob_source_skeleton(IntPtr h, [Out] int[] parents,
+            UIntPtr parentsCap, [Out] float[] offsets, UIntPtr offsetsCap);
+        [DllImport(Library)]
+        public static extern Status mograph_blob_rest_offsets(IntPtr h, uint frame,
+            [Out] float[] offsets, UIntPtr cap);
+        [DllImport(Library)]
+        public static extern UIntPtr mograph_rotation_restore_arena_bytes(IntPtr h, ref MotionPath p,
+            uint frames);
+        [DllImport(Library)]
+        public static extern Status mograph_restore_rotations(IntPtr h, ref MotionPath p, float[] start,
+            float[] end, UIntPtr poseLen, float[] startRotations, float[] endRotations,
+            UIntPtr rotationsLen, ref RestoreOptions o, [Out] byte[] arena, UIntPtr arenaLen,
+            [Out] float[] rotations, UIntPtr rotationsOutLen, [Out] float[] translations,
+            UIntPtr translationsLen);
+
+        /// <summary>The runtime's message for a status (any value).</summary>
+        public static string Message(Status s)
+        {
+            return Marshal.PtrToStringAnsi(mograph_error_message((int)s));
+        }
+
+        public static void Check(Status s, string what)
+        {
+            if (s != Status.Ok) throw new MographException(s, what);
+        }
+
+        internal static UIntPtr Len(int n) { return (UIntPtr)(uint)n; }
+        internal static UIntPtr Len(float[] a) { return a == null ? UIntPtr.Zero : Len(a.Length); }
+    }
+
+    /// <summary>
+    /// An opened blob (a `.mgb` file's bytes) and the queries on it. Not thread-safe: use one
+    /// Graph per thread (each opens the same bytes without copying them).
+    /// </summary>
+    public sealed class Graph : IDisposable
+    {
+        private GCHandle pinned;
+        private IntPtr bytes;
+        private IntPtr handleMemory;
+        private IntPtr handle;
+        private byte[] arena = new byte[0];
+        private readonly int bytesLength;
+
+        /// <summary>Validates the blob (checksums, every section) and opens it.</summary>
+        public static Graph Open(byte[] blob)
+        {
+            if (blob == null) throw new ArgumentNullException("blob");
+            return new Graph(blob);
+        }
+
+        private Graph(byte[] blob)
+        {
+            if (Native.mograph_abi_version() != Native.AbiVersion)
+                throw new InvalidOperationException("the native mograph library has ABI version "
+                    + Native.mograph_abi_version() + ", this binding was written for "
+                    + Native.AbiVersion + ": use the library and binding of one release");
+            bytesLength = blob.Length;
+            pinned = GCHandle.Alloc(blob, GCHandleType.Pinned);
+            bytes = pinned.AddrOfPinnedObject();
+            // AllocHGlobal is aligned for any primitive type, which covers mograph_blob_align.
+            int size = (int)(uint)Native.mograph_blob_size();
+            handleMemory = Marshal.AllocHGlobal(size);
+            Status s = Native.mograph_blob_open(bytes, Native.Len(blob.Length), handleMemory,
+                Native.Len(size), out handle);
+            if (s != Status.Ok)
+            {
+                Dispose();
+                throw new MographException(s, "mograph_blob_open");
+            }
+        }
+
+        private IntPtr H
+        {
+            get
+            {
+                if (handle == IntPtr.Zero) throw new ObjectDisposedException("Graph");
+                return handle;
+            }
+        }
+
+        public int Joints { get { return (int)Native.mograph_blob_joints(H); } }
+        public int Frames { get { return (int)Native.mograph_blob_frames(H); } }
+        public int Nodes { get { return (int)Native.mograph_blob_nodes(H); } }
+        public int Sequences { get { return (int)Native.mograph_blob_sequences(H); } }
+        public float Fps { get { return Native.mograph_blob_fps(H); } }
+        /// <summary>The shared floor's height; NaN for a blob built with --keep-heights.</summary>
+        public float FloorHeight { get { return Native.mograph_blob_floor_height(H); } }
+        public int BlobBytes { get { return bytesLength; } }
+        /// <summary>Joints of the source skeleton's rotations (0 without rotations).</summary>
+        public int SourceJoints { get { return (int)Native.mograph_blob_source_joints(H); } }
+        public int TranslationSlots { get { return (int)Native.mograph_blob_translation_slots(H); } }
+
+        public Take GetSequence(int index)
+        {
+            Take seq;
+            Native.Check(Native.mograph_blob_sequence(H, (uint)index, out seq), "mograph_blob_sequence");
+            return seq;
+        }
+
+        /// <summary>Each canonical joint's parent (-1 for the root).</summary>
+        public int[] Parents()
+        {
+            int[] p = new int[Joints];
+            Native.Check(Native.mograph_blob_parents(H, p, Native.Len(p.Length)), "mograph_blob_parents");
+            return p;
+        }
+
+        /// <summary>Database frame `frame` as a pose.</summary>
+        public float[] Pose(int frame)
+        {
+            float[] pose = new float[3 * Joints];
+            Native.Check(Native.mograph_blob_pose(H, (uint)frame, pose, Native.Len(pose)),
+                "mograph_blob_pose");
+            return pose;
+        }
+
+        // The one arena, grown to the largest query so far. A size of 0 (options the
+        // runtime refuses) is passed on as it is: the call then says what is wrong.
+        private byte[] Arena(UIntPtr need)
+        {
+            ulong n = need.ToUInt64();
+            if ((ulong)arena.Length < n) arena = new byte[n];
+            return arena;
+        }
+
+        /// <summary>The `k` database frames most like `pose`, best first.</summary>
+        public PoseMatch[] SearchPoses(float[] pose, int k, SearchMode search)
+        {
+            var found = new PoseMatch[Math.Max(k, 0)];
+            UIntPtr need = Native.mograph_pose_search_arena_bytes(ref search);
+            byte[] a = Arena(need);
+            UIntPtr n;
+            Native.Check(Native.mograph_pose_search(H, pose, Native.Len(pose), ref search, a,
+                need, found, Native.Len(found.Length), out n), "mograph_pose_search");
+            Array.Resize(ref found, (int)n.ToUInt32());
+            return found;
+        }
+
+        /// <summary>
+        /// Up to `k` different paths from `start` to `end` lasting `frames` frames (both
+        /// included), best first; empty when no path connects the poses.
+        /// </summary>
+        public MotionPath[] Complete(float[] start, float[] end, int frames, int k, CompletionOptions options)
+        {
+            MotionPath[] paths = NewPaths(k);
+            UIntPtr need = Native.mograph_completion_arena_bytes(H, ref options);
+            byte[] a = Arena(need);
+            UIntPtr found;
+            Native.Check(Native.mograph_complete(H, start, end, Native.Len(start), (uint)frames,
+                ref options, a, need, paths, Native.Len(paths.Length), out found), "mograph_complete");
+            Array.Resize(ref paths, (int)found.ToUInt32());
+            return paths;
+        }
+
+        /// <summary>
+        /// Up to `k` different futures of `horizon` frames after the observed poses
+        /// `history` (whole poses, oldest first), best first.
+        /// </summary>
+        public MotionPath[] Predict(float[] history, int horizon, int k, PredictionOptions options)
+        {
+            MotionPath[] paths = NewPaths(k);
+            UIntPtr need = Native.mograph_prediction_arena_bytes(ref options);
+            // The optional cache of sampled poses: the same answers, several times faster.
+            ulong total = need.ToUInt64()
+                + Native.mograph_prediction_cache_bytes(H, ref options, Native.Len(k)).ToUInt64();
+            byte[] a = Arena((UIntPtr)total);
+            UIntPtr found;
+            Native.Check(Native.mograph_predict(H, history, Native.Len(history), (uint)horizon,
+                ref options, a, (UIntPtr)total, paths, Native.Len(paths.Length), out found),
+                "mograph_predict");
+            Array.Resize(ref paths, (int)found.ToUInt32());
+            return paths;
+        }
+
+        /// <summary>
+        /// The path as `frames` frames of joint positions (frame-major, x, y, z per joint),
+        /// starting on `start` and, for a completion, ending on `end` (null for a
+        /// prediction: then `start` is the last observed pose and frames = horizon + 1).
+        /// </summary>
+        public float[] Restore(MotionPath path, float[] start, float[] end, int frames, RestoreOptions options)
+        {
+            CheckPath(path);
+            UIntPtr need = Native.mograph_restore_arena_bytes(H, ref path, (uint)frames);
+            byte[] a = Arena(need);
+            float[] outFrames = new float[frames * 3 * Joints];
+            Native.Check(Native.mograph_restore(H, ref path, start, end, Native.Len(start),
+                ref options, a, need, outFrames, Native.Len(outFrames)), "mograph_restore");
+            return outFrames;
+        }
+
+        /// <summary>
+        /// The path on the source skeleton (graphs built with rotations): local rotations and
+        /// translations per frame. `startRotations` / `endRotations` (4 floats a source
+        /// joint, or null) are met when given.
+        /// </summary>
+        public Rotations RestoreRotations(MotionPath path, float[] start, float[] end, int frames,
+            float[] startRotations, float[] endRotations, RestoreOptions options)
+        {
+            CheckPath(path);
+            int joints = SourceJoints, slots = TranslationSlots;
+            if (joints == 0)
+                throw new InvalidOperationException("the graph has no rotations: build it with --rotations");
+            UIntPtr need = Native.mograph_rotation_restore_arena_bytes(H, ref path, (uint)frames);
+            byte[] a = Arena(need);
+            var r = new Rotations
+            {
+                Quaternions = new float[frames * 4 * joints],
+                Translations = new float[frames * 3 * slots],
+                Frames = frames,
+            };
+            int rotationsLen = startRotations != null ? startRotations.Length
+                : endRotations != null ? endRotations.Length : 0;
+            Native.Check(Native.mograph_restore_rotations(H, ref path, start, end, Native.Len(start),
+                startRotations, endRotations, Native.Len(rotationsLen), ref options, a, need,
+                r.Quaternions, Native.Len(r.Quaternions), r.Translations, Native.Len(r.Translations)),
+                "mograph_restore_rotations");
+            return r;
+        }
+
+        private static MotionPath[] NewPaths(int k)
+        {
+            var paths = new MotionPath[Math.Max(k, 0)];
+            for (int i = 0; i < paths.Length; i++) paths[i] = MotionPath.Empty();
+            return paths;
+        }
+
+        private static void CheckPath(MotionPath path)
+        {
+            if (path.Count == 0) throw new ArgumentException("an empty path (not one a search returned)");
+        }
+
+        public void Dispose()
+        {
+            handle = IntPtr.Zero;
+            if (handleMemory != IntPtr.Zero)
+            {
+                Marshal.FreeHGlobal(handleMemory);
+                handleMemory = IntPtr.Zero;
+            }
+            if (pinned.IsAllocated) pinned.Free();
+            bytes = IntPtr.Zero;
+            GC.SuppressFinalize(this);
+        }
+
+        ~Graph()
+        {
+            // Without Dispose the handle memory and the pin are released here.
+            if (handleMemory != IntPtr.Zero) Marshal.FreeHGlobal(handleMemory);
+            if (pinned.IsAllocated) pinned.Free();
+        }
+    }
+}

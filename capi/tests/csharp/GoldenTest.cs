@@ -1,0 +1,330 @@
+// C# test of the binding capi/csharp/Mograph.cs, the twin of tests/c/test.c: loads the
+// golden blob, runs the golden queries through Mograph.Graph and checks them against the
+// golden answers, then the error paths. Run by capi/tests/csharp.rs:
+//
+//   mono GoldenTest.exe BLOB QUERIES
+//
+// QUERIES is the golden file flattened to tokens by capi/tests/common/mod.rs. Prints PASS
+// and exits 0 when everything agrees.
+
+using System;
+using System.Globalization;
+using System.IO;
+using System.Runtime.InteropServices;
+using Mograph;
+
+static class GoldenTest
+{
+    static int failures;
+    static float worstDistance, worstCost, worstPosition;
+    static float tolDistance, tolCost, tolPosition;
+    static string[] tokens;
+    static int at;
+
+    static void Check(bool ok, string what)
+    {
+        if (!ok)
+        {
+            Console.Error.WriteLine("FAIL: " + what);
+            failures++;
+        }
+    }
+
+    static string Word() { return tokens[at++]; }
+
+    static void Expect(string w)
+    {
+        string got = Word();
+        if (got != w) throw new Exception("expected '" + w + "' in the query file, got '" + got + "'");
+    }
+
+    static uint U() { return uint.Parse(Word(), CultureInfo.InvariantCulture); }
+
+    static float F() { return float.Parse(Word(), NumberStyles.Float, CultureInfo.InvariantCulture); }
+
+    static float[] Floats(int n)
+    {
+        var v = new float[n];
+        for (int i = 0; i < n; i++) v[i] = F();
+        return v;
+    }
+
+    static SearchMode ReadSearch()
+    {
+        return new SearchMode { Mode = U(), Probes = U(), Rerank = U() };
+    }
+
+    static RestoreOptions ReadRestore()
+    {
+        Expect("restore");
+        RestoreOptions r = RestoreOptions.Default;
+        r.Blend = U();
+        r.SmoothSigma = F();
+        r.SmoothRadius = U();
+        r.Transition = U();
+        r.FootLock = U();
+        r.ContactHeight = F();
+        r.ContactSpeed = F();
+        r.LockBlend = U();
+        r.LockRadius = F();
+        r.KneeRate = F();
+        r.PlaceEnd = U();
+        r.FootLockRotations = 0; // golden queries restore positions only
+        return r;
+    }
+
+    static void CheckPaths(string name, Graph g, MotionPath[] paths, float[] start, float[] end,
+        RestoreOptions r)
+    {
+        Expect("paths");
+        int want = (int)U();
+        Check(paths.Length == want, name + ": " + paths.Length + " paths, expected " + want);
+        for (int i = 0; i < want; i++)
+        {
+            uint count = U();
+            float cost = F();
+            bool have = i < paths.Length;
+            Check(have && paths[i].Count == count, name + ": path " + i + " segment count");
+            for (int s = 0; s < count; s++)
+            {
+                uint first = U(), last = U();
+                Check(have && s < paths[i].Count && paths[i].GetSegment(s).First == first
+                    && paths[i].GetSegment(s).Last == last,
+                    name + ": path " + i + " segment " + s + ": expected [" + first + ", " + last + "]");
+            }
+            if (have)
+            {
+                float d = Math.Abs(paths[i].Cost - cost) / Math.Max(1f, Math.Abs(cost));
+                worstCost = Math.Max(worstCost, d);
+                Check(d <= tolCost, name + ": path " + i + " cost " + paths[i].Cost + ", expected " + cost);
+            }
+        }
+        Expect("restored");
+        int frames = (int)U();
+        U(); // the restore's arena bytes: Graph sizes its arena itself
+        int samples = (int)U();
+        if (paths.Length == 0)
+        {
+            Check(samples == 0, name + ": no path to restore");
+            return;
+        }
+        float[] restored = g.Restore(paths[0], start, end, frames, r);
+        int poseLen = 3 * g.Joints;
+        for (int k = 0; k < samples; k++)
+        {
+            int f = (int)U();
+            float[] wantPose = Floats(poseLen);
+            for (int c = 0; c < poseLen; c++)
+            {
+                float d = Math.Abs(restored[f * poseLen + c] - wantPose[c]);
+                worstPosition = Math.Max(worstPosition, d);
+                Check(d <= tolPosition, name + ": restored frame " + f + " coordinate " + c + " off by " + d);
+            }
+        }
+    }
+
+    static void RunSearch(Graph g)
+    {
+        string name = Word();
+        SearchMode s = ReadSearch();
+        int results = (int)U();
+        Expect("pose");
+        float[] pose = Floats(3 * g.Joints);
+        Expect("arena_bytes");
+        uint arenaBytes = U();
+        Check(Native.mograph_pose_search_arena_bytes(ref s).ToUInt64() == arenaBytes, name + ": arena bytes");
+        PoseMatch[] found = g.SearchPoses(pose, results, s);
+        Expect("matches");
+        int want = (int)U();
+        Check(found.Length == want, name + ": " + found.Length + " matches, expected " + want);
+        for (int i = 0; i < want; i++)
+        {
+            uint frame = U();
+            float dist = F();
+            if (i >= found.Length) continue;
+            Check(found[i].Frame == frame, name + ": match " + i + " frame " + found[i].Frame + ", expected " + frame);
+            float d = Math.Abs(found[i].Distance - dist);
+            worstDistance = Math.Max(worstDistance, d);
+            Check(d <= tolDistance, name + ": match " + i + " distance off by " + d);
+        }
+        Console.WriteLine(name + ": " + found.Length + " matches, best frame " + (found.Length > 0 ? found[0].Frame : 0));
+    }
+
+    static void RunCompletion(Graph g)
+    {
+        string name = Word();
+        int frames = (int)U();
+        int k = (int)U();
+        Expect("options");
+        CompletionOptions o = CompletionOptions.Default;
+        o.MaxJumps = U();
+        o.Beam = U();
+        o.StartCandidates = U();
+        o.EndCandidates = U();
+        o.CandidatePool = U();
+        o.Search = ReadSearch();
+        o.SpeedTolerance = F();
+        o.MinSegment = U();
+        o.MaxOverlap = F();
+        o.DurationWeight = F();
+        o.Finished = U();
+        o.SlideWeight = F();
+        o.PlacementWeight = F();
+        RestoreOptions r = ReadRestore();
+        Expect("start");
+        float[] start = Floats(3 * g.Joints);
+        Expect("end");
+        float[] end = Floats(3 * g.Joints);
+        Expect("arena_bytes");
+        uint arenaBytes = U();
+        IntPtr none = IntPtr.Zero;
+        Check(Native.mograph_completion_arena_bytes(none, ref o).ToUInt64() == 0, name + ": arena bytes for no blob");
+
+        // Error paths: each a MographException with the runtime's status, never a crash.
+        CompletionOptions bad = o;
+        bad.MaxJumps = 99;
+        Check(Throws(() => g.Complete(start, end, frames, k, bad)) == Status.BadOption, name + ": 99 jumps");
+        float[] shortPose = new float[start.Length - 3];
+        Check(Throws(() => g.Complete(shortPose, end, frames, k, o)) == Status.BadPose, name + ": short pose");
+        float[] nan = (float[])start.Clone();
+        nan[4] = float.NaN;
+        Check(Throws(() => g.Complete(nan, end, frames, k, o)) == Status.BadPose, name + ": NaN pose");
+
+        MotionPath[] paths = g.Complete(start, end, frames, k, o);
+        Console.WriteLine(name + ": " + paths.Length + " paths, best cost "
+            + (paths.Length > 0 ? paths[0].Cost.ToString("F6", CultureInfo.InvariantCulture) : "-")
+            + ", " + (paths.Length > 0 ? paths[0].Jumps : 0) + " jumps, arena " + arenaBytes);
+        CheckPaths(name, g, paths, start, end, r);
+    }
+
+    static void RunPrediction(Graph g)
+    {
+        string name = Word();
+        int observed = (int)U();
+        int horizon = (int)U();
+        int k = (int)U();
+        Expect("options");
+        PredictionOptions o = PredictionOptions.Default;
+        o.MaxJumps = U();
+        o.Beam = U();
+        o.StartCandidates = U();
+        o.StartPool = U();
+        o.Search = ReadSearch();
+        o.Alpha = F();
+        o.MinSegment = U();
+        o.MaxOverlap = F();
+        o.Finished = U();
+        o.SpreadPool = U();
+        RestoreOptions r = ReadRestore();
+        Expect("history");
+        int poseLen = 3 * g.Joints;
+        float[] history = Floats(observed * poseLen);
+        Expect("arena_bytes");
+        uint arenaBytes = U();
+        Check(Native.mograph_prediction_arena_bytes(ref o).ToUInt64() == arenaBytes, name + ": arena bytes");
+        MotionPath[] paths = g.Predict(history, horizon, k, o);
+        Console.WriteLine(name + ": " + paths.Length + " futures, best cost "
+            + (paths.Length > 0 ? paths[0].Cost.ToString("F6", CultureInfo.InvariantCulture) : "-"));
+        float[] last = new float[poseLen];
+        Array.Copy(history, (observed - 1) * poseLen, last, 0, poseLen);
+        CheckPaths(name, g, paths, last, null, r);
+    }
+
+    static Status Throws(Action a)
+    {
+        try
+        {
+            a();
+        }
+        catch (MographException e)
+        {
+            return e.Status;
+        }
+        return Status.Ok;
+    }
+
+    static int Main(string[] args)
+    {
+        if (args.Length != 2)
+        {
+            Console.Error.WriteLine("usage: GoldenTest BLOB QUERIES");
+            return 2;
+        }
+        byte[] bytes = File.ReadAllBytes(args[0]);
+        tokens = File.ReadAllText(args[1]).Split(new[] { ' ', '\n', '\r', '\t' },
+            StringSplitOptions.RemoveEmptyEntries);
+        Console.WriteLine("mograph " + Marshal.PtrToStringAnsi(Native.mograph_version())
+            + ", ABI " + Native.mograph_abi_version() + ", handle " + Native.mograph_blob_size() + " bytes");
+        Check(Native.mograph_abi_version() == Native.AbiVersion, "ABI version");
+
+        // The structs as the header lays them out (sizes in the header's comments and
+        // capi/src/lib.rs; the C test uses sizeof on the header itself).
+        Check(Marshal.SizeOf(typeof(Take)) == 16, "Take size");
+        Check(Marshal.SizeOf(typeof(SearchMode)) == 12, "SearchMode size");
+        Check(Marshal.SizeOf(typeof(PoseMatch)) == 8, "PoseMatch size");
+        Check(Marshal.SizeOf(typeof(MotionPath)) == 136, "MotionPath size " + Marshal.SizeOf(typeof(MotionPath)));
+        Check(Marshal.SizeOf(typeof(CompletionOptions)) == 60, "CompletionOptions size");
+        Check(Marshal.SizeOf(typeof(PredictionOptions)) == 48, "PredictionOptions size");
+        Check(Marshal.SizeOf(typeof(RestoreOptions)) == 48, "RestoreOptions size");
+
+        // A corrupted copy is refused with a blob status, never a crash.
+        int[] offsets = { 0, 9, 14, 18, 25, 100, bytes.Length / 2, bytes.Length - 1 };
+        foreach (int off in offsets)
+        {
+            var bad = (byte[])bytes.Clone();
+            bad[off] ^= 0x5a;
+            Status s = Throws(() => Graph.Open(bad).Dispose());
+            Check(s >= Status.BlobTooShort && s <= Status.BlobInvalid, "corrupted byte " + off + " gave " + s);
+            if (off == 0)
+            {
+                try { Graph.Open(bad); }
+                catch (MographException e) { Console.WriteLine("corrupted blob: " + e.Message); }
+            }
+        }
+        var truncated = new byte[10];
+        Array.Copy(bytes, truncated, 10);
+        Check(Throws(() => Graph.Open(truncated)) == Status.BlobTooShort, "truncated blob");
+
+        using (Graph g = Graph.Open(bytes))
+        {
+            Expect("joints");
+            Check(g.Joints == (int)U(), "joints");
+            Expect("floor");
+            float floor = F();
+            if (floor < 0) Check(float.IsNaN(g.FloorHeight), "floor height, expected NaN");
+            else Check(g.FloorHeight == floor, "floor height " + g.FloorHeight + ", expected " + floor);
+            Console.WriteLine("blob: " + g.BlobBytes + " bytes, " + g.Frames + " frames, " + g.Joints
+                + " joints, " + g.Nodes + " nodes, " + g.Sequences + " takes, " + g.Fps + " fps");
+            // The database's own frames read back, and a search for one finds it.
+            Take seq = g.GetSequence(0);
+            float[] pose = g.Pose((int)seq.FirstFrame + 5);
+            PoseMatch[] self = g.SearchPoses(pose, 1, SearchMode.Exact);
+            Check(self.Length == 1 && self[0].Frame == seq.FirstFrame + 5 && self[0].Distance < 1e-3f,
+                "an exact search for a database frame finds it");
+            Check(g.Parents()[0] == -1, "the root has no parent");
+            Check(Throws(() => g.Pose(g.Frames)) == Status.OutOfRange, "a frame past the end");
+            Expect("tolerance");
+            tolDistance = F();
+            tolCost = F();
+            tolPosition = F();
+            while (true)
+            {
+                string w = Word();
+                if (w == "search") RunSearch(g);
+                else if (w == "completion") RunCompletion(g);
+                else if (w == "prediction") RunPrediction(g);
+                else if (w == "end") break;
+                else throw new Exception("unknown query '" + w + "'");
+            }
+        }
+        Console.WriteLine("worst differences: distance " + worstDistance + ", cost " + worstCost
+            + " (relative), position " + worstPosition + " m");
+        if (failures > 0)
+        {
+            Console.WriteLine("FAILED (" + failures + " checks)");
+            return 1;
+        }
+        Console.WriteLine("PASS");
+        return 0;
+    }
+}
