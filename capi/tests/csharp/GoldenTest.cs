@@ -195,6 +195,31 @@ static class GoldenTest
             + (paths.Length > 0 ? paths[0].Cost.ToString("F6", CultureInfo.InvariantCulture) : "-")
             + ", " + (paths.Length > 0 ? paths[0].Jumps : 0) + " jumps, arena " + arenaBytes);
         CheckPaths(name, g, paths, start, end, r);
+        if (paths.Length > 0 && g.SourceJoints > 0) CheckRotations(name, g, paths[0], start, end, frames, r);
+    }
+
+    // The golden file has no rotation answers; the C and Rust tests check their values.
+    // Here: the call's shapes and that what comes back is a playable animation.
+    static void CheckRotations(string name, Graph g, MotionPath path, float[] start, float[] end,
+        int frames, RestoreOptions r)
+    {
+        Rotations rot = g.RestoreRotations(path, start, end, frames, null, null, r);
+        int joints = g.SourceJoints, slots = g.TranslationSlots;
+        Check(rot.Quaternions.Length == frames * 4 * joints && rot.Translations.Length == frames * 3 * slots,
+            name + ": rotation restore sizes");
+        float worst = 0;
+        for (int q = 0; q < frames * joints; q++)
+        {
+            float n = 0;
+            for (int c = 0; c < 4; c++) n += rot.Quaternions[4 * q + c] * rot.Quaternions[4 * q + c];
+            worst = Math.Max(worst, Math.Abs((float)Math.Sqrt(n) - 1));
+        }
+        Check(worst < 1e-3f, name + ": a rotation is not a unit quaternion (off by " + worst + ")");
+        foreach (float t in rot.Translations) Check(!float.IsNaN(t) && !float.IsInfinity(t), name + ": translation");
+        Check(Throws(() => g.RestoreRotations(path, start, end, frames, new float[5], null, r)) != Status.Ok,
+            name + ": start rotations of the wrong length");
+        Console.WriteLine(name + ": rotations of " + joints + " source joints over " + frames
+            + " frames, unit within " + worst);
     }
 
     static void RunPrediction(Graph g)
