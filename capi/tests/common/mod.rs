@@ -52,6 +52,25 @@ fn plans(s: &mut String, a: &mograph_golden::PlansAnswer) {
     }
 }
 
+/// A query's restore options, in the order both programs read them.
+fn restore_line(s: &mut String, r: &mograph_golden::RestoreOpts) {
+    let _ = writeln!(
+        s,
+        "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e} {}",
+        r.blend,
+        r.smooth_sigma,
+        r.smooth_radius,
+        r.transition.code(),
+        r.foot_lock as u32,
+        r.contact_height,
+        r.contact_speed,
+        r.lock_blend,
+        r.lock_radius,
+        r.knee_rate,
+        r.place_end as u32
+    );
+}
+
 /// The golden file as tokens for `test.c` and `GoldenTest.cs`.
 pub fn flatten(g: &Golden) -> String {
     let mut s = String::new();
@@ -118,21 +137,7 @@ pub fn flatten(g: &Golden) -> String {
                     o.slide_weight,
                     o.placement_weight
                 );
-                let _ = writeln!(
-                    s,
-                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e} {}",
-                    r.blend,
-                    r.smooth_sigma,
-                    r.smooth_radius,
-                    r.transition.code(),
-                    r.foot_lock as u32,
-                    r.contact_height,
-                    r.contact_speed,
-                    r.lock_blend,
-                    r.lock_radius,
-                    r.knee_rate,
-                    r.place_end as u32
-                );
+                restore_line(&mut s, r);
                 s.push_str("start");
                 floats(&mut s, start);
                 s.push_str("end");
@@ -167,21 +172,7 @@ pub fn flatten(g: &Golden) -> String {
                     o.finished,
                     o.spread_pool
                 );
-                let _ = writeln!(
-                    s,
-                    "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e} {}",
-                    r.blend,
-                    r.smooth_sigma,
-                    r.smooth_radius,
-                    r.transition.code(),
-                    r.foot_lock as u32,
-                    r.contact_height,
-                    r.contact_speed,
-                    r.lock_blend,
-                    r.lock_radius,
-                    r.knee_rate,
-                    r.place_end as u32
-                );
+                restore_line(&mut s, r);
                 s.push_str("history");
                 floats(&mut s, history);
                 let _ = writeln!(s, "arena_bytes {arena_bytes}");
