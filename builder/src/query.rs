@@ -90,24 +90,70 @@ pub fn load_frames(r: &FrameRef, blob: &Blob, count: usize) -> anyhow::Result<Ve
 }
 
 /// The graph's take named `r.path`, when no file of that name exists; an error when there
-/// is neither.
+/// is neither. Take names are the source files' paths as given to `build`, so a take may
+/// also be named by its file name or by its stem (`walk_01` for `.../walk_01.bvh.gz`)
+/// when only one take has it.
 fn graph_take(blob: &Blob, r: &FrameRef) -> anyhow::Result<Option<SequenceRef>> {
     if r.path.exists() {
         return Ok(None);
     }
     let name = r.path.to_string_lossy();
-    let found = (0..blob.sequence_count())
-        .find(|&s| blob.sequence_name(s) == Some(name.as_ref()))
-        .and_then(|s| blob.sequence(s));
-    match found {
-        Some(take) => Ok(Some(take)),
-        None => bail!(
+    let names: Vec<&str> = (0..blob.sequence_count())
+        .map(|s| blob.sequence_name(s).unwrap_or(""))
+        .collect();
+    let exact: Vec<usize> = (0..names.len()).filter(|&s| names[s] == name).collect();
+    let by_file = |key: fn(&str) -> &str| -> Vec<usize> {
+        (0..names.len())
+            .filter(|&s| key(names[s]) == key(&name))
+            .collect()
+    };
+    let mut found = exact;
+    if found.is_empty() {
+        found = by_file(file_name);
+    }
+    if found.is_empty() {
+        found = by_file(take_stem);
+    }
+    match found.as_slice() {
+        [s] => Ok(blob.sequence(*s)),
+        [] => bail!(
             "{name}: no such file, and the graph has no take of that name (its {} takes are \
-             named like '{}'; `mograph inspect --takes` lists them)",
+             named like '{}', or by file name or stem alone, '{}'; `mograph inspect --takes` \
+             lists them)",
             blob.sequence_count(),
-            blob.sequence_name(0).unwrap_or("")
+            names.first().copied().unwrap_or(""),
+            names.first().map(|n| take_stem(n)).unwrap_or("")
+        ),
+        many => bail!(
+            "{name}: no such file, and {} of the graph's takes have that name: {}{}; give more \
+             of the path",
+            many.len(),
+            many.iter()
+                .take(4)
+                .map(|&s| format!("'{}'", names[s]))
+                .collect::<Vec<_>>()
+                .join(", "),
+            if many.len() > 4 { ", ..." } else { "" }
         ),
     }
+}
+
+/// The last component of a take name (or a path).
+fn file_name(name: &str) -> &str {
+    name.rsplit(['/', '\\']).next().unwrap_or(name)
+}
+
+/// A take name's file name without the extensions the ingestion reads (`.gz`, then
+/// `.bvh`, `.txt`, `.json` or `.csv`).
+fn take_stem(name: &str) -> &str {
+    let mut s = file_name(name);
+    s = s.strip_suffix(".gz").unwrap_or(s);
+    for ext in [".bvh", ".txt", ".json", ".csv"] {
+        if let Some(t) = s.strip_suffix(ext) {
+            return t;
+        }
+    }
+    s
 }
 
 /// Every frame of one of the graph's takes, frame-major.

@@ -576,6 +576,42 @@ fn poses_can_come_from_the_graphs_own_takes() {
     let said = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "{run:?}");
     assert!(said.contains(&format!("{name}@5")), "{said}");
+    // A take may be named by its file name or its stem alone, when that is unique: the
+    // same search as by its full name.
+    let best = |pose: &str| {
+        let run = mograph(&["search", "--graph", &g, "--pose", pose, "-k", "1"]);
+        assert!(run.status.success(), "{run:?}");
+        String::from_utf8_lossy(&run.stdout).into_owned()
+    };
+    let full = best(&f.at("take.bvh", 12));
+    assert_eq!(best("take.bvh@12"), full);
+    assert_eq!(best("take@12"), full);
+    // Two takes of one stem (the same file in two folders): the short name is refused
+    // and the error names both.
+    for d in ["a", "b"] {
+        std::fs::create_dir_all(f.p(d)).unwrap();
+        std::fs::copy(f.p("moved.bvh"), f.p(&format!("{d}/take.bvh"))).unwrap();
+    }
+    let twice = f.p("twice.mgb");
+    let built = mograph(&[
+        "build",
+        &f.p("a/take.bvh"),
+        &f.p("b/take.bvh"),
+        "--fps",
+        "15",
+        "--clusters",
+        "4",
+        "--code-bits",
+        "16",
+        "--out",
+        &twice,
+    ]);
+    assert!(built.status.success(), "{built:?}");
+    let e = fails_cleanly(&["search", "--graph", &twice, "--pose", "take@3"]);
+    assert!(
+        e.contains("2 of the graph's takes have that name") && e.contains("a/take.bvh"),
+        "{e}"
+    );
     // Neither a file nor a take, or a frame past the take's end: one clear line each.
     let e = fails_cleanly(&["search", "--graph", &g, "--pose", &f.at("nope.bvh", 3)]);
     assert!(e.contains("no such file, and the graph has no take"), "{e}");

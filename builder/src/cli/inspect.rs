@@ -49,7 +49,8 @@ pub struct Summary {
     pub transition_nodes: u32,
     /// Edges of kind transition.
     pub transition_edges: usize,
-    /// Nodes in the largest strongly connected component.
+    /// Nodes in the largest strongly connected component a search can walk (README,
+    /// *walkable SCC*): what `build` prints.
     pub largest_scc_nodes: u32,
     /// Blob size.
     pub bytes: usize,
@@ -206,7 +207,7 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
         s.frames, s.fps, s.joints, s.sequences
     );
     println!(
-        "  graph: {} nodes, {} edges, {} transition nodes, {} transition edges, largest SCC {} nodes ({:.1}%)",
+        "  graph: {} nodes, {} edges, {} transition nodes, {} transition edges, largest SCC a search can walk {} nodes ({:.1}%)",
         s.nodes,
         s.edges,
         s.transition_nodes,
