@@ -7,6 +7,8 @@
 use crate::eval::metrics;
 use crate::pipeline::{self, BuildOptions, LoadedDatabase};
 use clap::Args;
+use mograph_runtime::restore::RestoreJob;
+use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, SearchMode,
 };
@@ -130,6 +132,54 @@ impl Lcg {
     }
 }
 
+/// Milliseconds to restore `plan` into `frames` frames of positions and, when the blob has
+/// rotations, of source-skeleton rotations (each job alone, its arena allocated before).
+fn restore_times(
+    blob: &Blob,
+    plan: &PathPlan,
+    start: &[[f32; 3]],
+    end: &[[f32; 3]],
+    frames: usize,
+) -> anyhow::Result<(f64, Option<f64>)> {
+    let err = |e: mograph_runtime::Error| anyhow::anyhow!("{e}");
+    let natural = plan.frames() as usize;
+    let mut arena = vec![0u8; RestoreJob::arena_bytes(blob, natural, frames)];
+    let mut out = vec![[0.0f32; 3]; frames * blob.joints()];
+    let t = Instant::now();
+    RestoreJob {
+        blob,
+        plan,
+        start,
+        end: Some(end),
+        options: Default::default(),
+        out: &mut out,
+    }
+    .run(&mut Arena::new(&mut arena))
+    .map_err(err)?;
+    let positions = t.elapsed().as_secs_f64() * 1e3;
+    let Some(view) = blob.rotations() else {
+        return Ok((positions, None));
+    };
+    let mut arena = vec![0u8; RotationRestoreJob::arena_bytes(blob, natural, frames)];
+    let mut rotations = vec![[0.0f32; 4]; frames * view.joints()];
+    let mut translations = vec![[0.0f32; 3]; frames * view.translation_slots()];
+    let t = Instant::now();
+    RotationRestoreJob {
+        blob,
+        plan,
+        start,
+        end: Some(end),
+        start_rotations: None,
+        end_rotations: None,
+        options: Default::default(),
+        out_rotations: &mut rotations,
+        out_translations: &mut translations,
+    }
+    .run(&mut Arena::new(&mut arena))
+    .map_err(err)?;
+    Ok((positions, Some(t.elapsed().as_secs_f64() * 1e3)))
+}
+
 /// FNV-1a over the found paths (every segment and the cost's bits, in result order): two
 /// runs with the same fingerprint returned the same answers, so a change meant only to be
 /// faster can be checked on the bench's own queries.
@@ -245,8 +295,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     let mut sweep_rows = Vec::new();
     let mut last_blob: Option<Vec<u8>> = None;
     let mut fingerprints = Vec::new();
-    println!("\n| graph | frames | nodes | build s | exact QPS | hashed QPS | speed-up | recall@10 | completion median ms | p90 ms | found | arena KiB |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("\n| graph | frames | nodes | build s | exact QPS | hashed QPS | speed-up | recall@10 | completion median ms | p90 ms | found | arena KiB | restore median ms | rotations median ms |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let fractions = if prebuilt.is_some() {
         vec![1.0]
     } else {
@@ -254,7 +304,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     };
     for &frac in &fractions {
         let n = train.sequences.len();
-        let keep = ((n as f32 * frac).round() as usize).clamp(1, n);
+        // With `--graph` every input is a query take and `train` may be empty.
+        let keep = ((n as f32 * frac).round() as usize).clamp(1, n.max(1));
         // Every take whose rank falls in the first `frac` of a fixed shuffle-free spread.
         let t = Instant::now();
         let bytes = match &prebuilt {
@@ -299,6 +350,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         let mut times = Vec::new();
         let mut found = 0;
         let mut answers = Fingerprint::default();
+        let (mut restore_ms, mut rotations_ms) = (Vec::new(), Vec::new());
         for (s, e) in &pairs {
             let mut plans = [PathPlan::default(); 10];
             let t = Instant::now();
@@ -315,10 +367,17 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             times.push(t.elapsed().as_secs_f64() * 1e3);
             found += (n > 0) as usize;
             answers.plans(&plans[..n]);
+            // What a caller pays next: the best path into frames (default options, the
+            // blob's network at its jumps when it has one), then onto the source skeleton.
+            if let Some(plan) = plans[..n].first() {
+                let (r, rot) = restore_times(&blob, plan, s, e, length)?;
+                restore_ms.push(r);
+                rotations_ms.extend(rot);
+            }
         }
         fingerprints.push(format!("{:.0}%: {:016x}", frac * 100.0, answers.0));
         println!(
-            "| {:.0}% | {} | {} | {:.1} | {:.0} | {:.0} | {:.0}x | {:.3} | {:.2} | {:.2} | {}/{} | {} |",
+            "| {:.0}% | {} | {} | {:.1} | {:.0} | {:.0} | {:.0}x | {:.3} | {:.2} | {:.2} | {}/{} | {} | {:.2} | {} |",
             frac * 100.0,
             frames,
             blob.nodes(),
@@ -331,7 +390,13 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             percentile(&mut times, 0.9),
             found,
             pairs.len(),
-            arena_bytes / 1024
+            arena_bytes / 1024,
+            median(&mut restore_ms),
+            if rotations_ms.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{:.2}", median(&mut rotations_ms))
+            }
         );
     }
     println!(
