@@ -260,6 +260,33 @@ namespace Mograph
         public int Frames;
     }
 
+    /// <summary>
+    /// mograph is right-handed, Y up, metres; Unity is left-handed, Y up. Mirroring x gives
+    /// the same motion in Unity's frame: positions and offsets (x, y, z) become (-x, y, z)
+    /// and rotations (w, x, y, z) become (w, x, -y, -z), so `new Quaternion(x, -y, -z, w)`.
+    /// Both work in place on the arrays the queries return. The C# test checks the pair:
+    /// forward kinematics of the converted rotations and offsets lands every joint where
+    /// the mirrored original does.
+    /// </summary>
+    public static class LeftHanded
+    {
+        /// <summary>x, y, z triples (positions, rest offsets, translations), in place.</summary>
+        public static void Points(float[] xyz)
+        {
+            for (int i = 0; i + 2 < xyz.Length; i += 3) xyz[i] = -xyz[i];
+        }
+
+        /// <summary>w, x, y, z quaternions (RestoreRotations' output), in place.</summary>
+        public static void Rotations(float[] wxyz)
+        {
+            for (int i = 0; i + 3 < wxyz.Length; i += 4)
+            {
+                wxyz[i + 2] = -wxyz[i + 2];
+                wxyz[i + 3] = -wxyz[i + 3];
+            }
+        }
+    }
+
     /// <summary>The C functions, one to one. Prefer Graph unless you manage memory yourself.</summary>
     public static class Native
     {
@@ -421,7 +448,29 @@ namespace Mograph
         public int SourceJoints { get { return (int)Native.mograph_blob_source_joints(H); } }
         public int TranslationSlots { get { return (int)Native.mograph_blob_translation_slots(H); } }
 
-        public Take GetSequence(int index)
+        /// <summary>The source skeleton's parents (-1 for the root), for RestoreRotations.</summary>
+        public int[] SourceParents()
+        {
+            int[] p = new int[SourceJoints];
+            Native.Check(Native.mograph_blob_source_skeleton(H, p, Native.Len(p.Length), null,
+                UIntPtr.Zero), "mograph_blob_source_skeleton");
+            return p;
+        }
+
+        /// <summary>
+        /// The source skeleton's rest offsets (x, y, z from the parent, metres) of the take
+        /// holding database frame `frame`; draw a result on its first segment's
+        /// (`path.GetSegment(0).First`).
+        /// </summary>
+        public float[] RestOffsets(uint frame)
+        {
+            float[] o = new float[3 * SourceJoints];
+            Native.Check(Native.mograph_blob_rest_offsets(H, frame, o, Native.Len(o)),
+                "mograph_blob_rest_offsets");
+            return o;
+        }
+
+        public Take GetTake(int index)
         {
             Take seq;
             Native.Check(Native.mograph_blob_sequence(H, (uint)index, out seq), "mograph_blob_sequence");

@@ -218,8 +218,76 @@ static class GoldenTest
         foreach (float t in rot.Translations) Check(!float.IsNaN(t) && !float.IsInfinity(t), name + ": translation");
         Check(Throws(() => g.RestoreRotations(path, start, end, frames, new float[5], null, r)) != Status.Ok,
             name + ": start rotations of the wrong length");
+        // Unity's left-handed frame: forward kinematics of the converted rotations and
+        // offsets must land every joint where the mirrored original lands.
+        int[] parents = g.SourceParents();
+        float[] offsets = g.RestOffsets(path.GetSegment(0).First);
+        float[] rh = Fk(parents, offsets, rot, slots, frames / 2);
+        LeftHanded.Points(rh);
+        float[] lhOffsets = (float[])offsets.Clone();
+        LeftHanded.Points(lhOffsets);
+        var lh = new Rotations
+        {
+            Quaternions = (float[])rot.Quaternions.Clone(),
+            Translations = (float[])rot.Translations.Clone(),
+            Frames = rot.Frames,
+        };
+        LeftHanded.Rotations(lh.Quaternions);
+        LeftHanded.Points(lh.Translations);
+        float[] mirrored = Fk(parents, lhOffsets, lh, slots, frames / 2);
+        float off = 0;
+        for (int i = 0; i < rh.Length; i++) off = Math.Max(off, Math.Abs(rh[i] - mirrored[i]));
+        Check(off < 1e-4f, name + ": the left-handed conversion moves a joint by " + off + " m");
+        // Mirroring the points but not the rotations does not pass: the test can fail.
+        lh.Quaternions = rot.Quaternions;
+        float[] unrotated = Fk(parents, lhOffsets, lh, slots, frames / 2);
+        float moved = 0;
+        for (int i = 0; i < rh.Length; i++) moved = Math.Max(moved, Math.Abs(rh[i] - unrotated[i]));
+        Check(moved > 0.01f, name + ": unconverted rotations land within " + moved + " m too");
         Console.WriteLine(name + ": rotations of " + joints + " source joints over " + frames
-            + " frames, unit within " + worst);
+            + " frames, unit within " + worst + ", left-handed FK within " + off
+            + " m (unconverted rotations: " + moved + " m)");
+    }
+
+    // Global joint positions of one frame: parents before children, the root at its
+    // translation (slot 0), each child at its parent plus the parent's rotation of its offset.
+    static float[] Fk(int[] parents, float[] offsets, Rotations r, int slots, int frame)
+    {
+        int n = parents.Length;
+        var pos = new float[3 * n];
+        var rot = new float[4 * n];
+        for (int j = 0; j < n; j++)
+        {
+            int q = 4 * (frame * n + j);
+            float[] local = { r.Quaternions[q], r.Quaternions[q + 1], r.Quaternions[q + 2], r.Quaternions[q + 3] };
+            int p = parents[j];
+            if (p < 0)
+            {
+                Array.Copy(local, 0, rot, 4 * j, 4);
+                Array.Copy(r.Translations, 3 * frame * slots, pos, 3 * j, 3);
+                continue;
+            }
+            Check(p < j, "parent " + p + " after joint " + j);
+            float[] pr = { rot[4 * p], rot[4 * p + 1], rot[4 * p + 2], rot[4 * p + 3] };
+            float[] m = Mul(pr, local);
+            Array.Copy(m, 0, rot, 4 * j, 4);
+            float[] v = { 0, offsets[3 * j], offsets[3 * j + 1], offsets[3 * j + 2] };
+            float[] w = Mul(Mul(pr, v), new[] { pr[0], -pr[1], -pr[2], -pr[3] });
+            for (int c = 0; c < 3; c++) pos[3 * j + c] = pos[3 * p + c] + w[c + 1];
+        }
+        return pos;
+    }
+
+    // Hamilton product of w, x, y, z quaternions.
+    static float[] Mul(float[] a, float[] b)
+    {
+        return new[]
+        {
+            a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+        };
     }
 
     static void RunPrediction(Graph g)
@@ -321,7 +389,7 @@ static class GoldenTest
             Console.WriteLine("blob: " + g.BlobBytes + " bytes, " + g.Frames + " frames, " + g.Joints
                 + " joints, " + g.Nodes + " nodes, " + g.Sequences + " takes, " + g.Fps + " fps");
             // The database's own frames read back, and a search for one finds it.
-            Take seq = g.GetSequence(0);
+            Take seq = g.GetTake(0);
             float[] pose = g.Pose((int)seq.FirstFrame + 5);
             PoseMatch[] self = g.SearchPoses(pose, 1, SearchMode.Exact);
             Check(self.Length == 1 && self[0].Frame == seq.FirstFrame + 5 && self[0].Distance < 1e-3f,
