@@ -186,6 +186,7 @@ static class GoldenTest
         Check(Throws(() => g.Complete(start, end, frames, k, bad)) == Status.BadOption, name + ": 99 jumps");
         float[] shortPose = new float[start.Length - 3];
         Check(Throws(() => g.Complete(shortPose, end, frames, k, o)) == Status.BadPose, name + ": short pose");
+        Check(Throws(() => g.Complete(null, end, frames, k, o)) == Status.NullPointer, name + ": no start pose");
         float[] nan = (float[])start.Clone();
         nan[4] = float.NaN;
         Check(Throws(() => g.Complete(nan, end, frames, k, o)) == Status.BadPose, name + ": NaN pose");
