@@ -135,9 +135,12 @@ fn heapify_by<T: Copy, F: Fn(&T, &T) -> bool>(v: &mut [T], above: &F) {
     }
 }
 
-/// Visits the items of `v` smallest first by `cmp` until `visit` returns false: a heap is
-/// built in O(n) and each visited item costs O(log n), so taking the first few of many is
-/// cheap. `v` is left in heap order, its visited items at the end.
+/// Visits the items of `v` smallest first by `cmp` until `visit` returns false. Taking
+/// the first few of many is cheap: a heap is built in O(n) and each visited item costs
+/// O(log n). A visitor that keeps going past [`HEAP_VISITS`] items (a small graph, whose
+/// finished paths mostly repeat each other, can visit them all) gets the rest from one
+/// sort of what is left instead, in the same order: `cmp` must be a total order. `v` is
+/// left reordered.
 pub fn visit_ascending_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering>(
     v: &mut [T],
     cmp: F,
@@ -146,18 +149,33 @@ pub fn visit_ascending_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering>(
     let below = |a: &T, b: &T| cmp(a, b) == core::cmp::Ordering::Less;
     heapify_by(v, &below);
     let mut end = v.len();
+    let mut visited = 0usize;
     while end > 0 {
+        if visited == HEAP_VISITS {
+            let rest = v.get_mut(..end).unwrap_or(&mut []);
+            rest.sort_unstable_by(&cmp);
+            for item in rest.iter() {
+                if !visit(item) {
+                    return;
+                }
+            }
+            return;
+        }
         let Some(first) = v.first().copied() else {
             return;
         };
         if !visit(&first) {
             return;
         }
+        visited = visited.saturating_add(1);
         end = end.saturating_sub(1);
         v.swap(0, end);
         sift_down_by(v, 0, end, &below);
     }
 }
+
+/// Items [`visit_ascending_by`] takes from its heap before it sorts the rest.
+pub const HEAP_VISITS: usize = 64;
 
 /// Sorts the max-heap `heap[..len]` ascending by cost, in place (heapsort).
 #[cfg(test)]
@@ -214,6 +232,37 @@ mod tests {
         assert_eq!(seen, [C(0.5), C(1.0), C(2.0)]);
         v.sort_unstable_by(cmp);
         assert_eq!(v, [0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 8.0, 9.0].map(C));
+    }
+
+    #[test]
+    fn a_long_visit_sorts_the_rest_in_the_same_order() {
+        // 300 distinct costs in a scrambled order: every one visited, ascending, across
+        // the switch from the heap to the sort.
+        let mut v: [C; 300] = core::array::from_fn(|i| C(((i * 137) % 300) as f32));
+        let mut seen = [C(-1.0); 300];
+        let mut n = 0;
+        visit_ascending_by(
+            &mut v,
+            |a: &C, b: &C| a.0.total_cmp(&b.0),
+            |c| {
+                seen[n] = *c;
+                n += 1;
+                true
+            },
+        );
+        assert_eq!(n, 300);
+        assert!(seen.iter().enumerate().all(|(i, c)| c.0 == i as f32));
+        // Stopping after the switch stops there.
+        let mut n = 0;
+        visit_ascending_by(
+            &mut v,
+            |a: &C, b: &C| a.0.total_cmp(&b.0),
+            |_| {
+                n += 1;
+                n < HEAP_VISITS + 10
+            },
+        );
+        assert_eq!(n, HEAP_VISITS + 10);
     }
 
     #[test]
