@@ -141,7 +141,7 @@ fn heapify_by<T: Copy, F: Fn(&T, &T) -> bool>(v: &mut [T], above: &F) {
 /// finished paths mostly repeat each other, can visit them all) gets the rest from one
 /// sort of what is left instead, in the same order: `cmp` must be a total order. `v` is
 /// left reordered.
-pub fn visit_ascending_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering>(
+pub fn visit_ascending_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering + Copy>(
     v: &mut [T],
     cmp: F,
     mut visit: impl FnMut(&T) -> bool,
@@ -153,7 +153,8 @@ pub fn visit_ascending_by<T: Copy, F: Fn(&T, &T) -> core::cmp::Ordering>(
     while end > 0 {
         if visited == HEAP_VISITS {
             let rest = v.get_mut(..end).unwrap_or(&mut []);
-            rest.sort_unstable_by(&cmp);
+            // By value, as prediction's per-level sort calls it: one instance of the sort.
+            rest.sort_unstable_by(cmp);
             for item in rest.iter() {
                 if !visit(item) {
                     return;
