@@ -439,7 +439,7 @@ namespace Mograph
         public int Joints { get { return (int)Native.mograph_blob_joints(H); } }
         public int Frames { get { return (int)Native.mograph_blob_frames(H); } }
         public int Nodes { get { return (int)Native.mograph_blob_nodes(H); } }
-        public int Sequences { get { return (int)Native.mograph_blob_sequences(H); } }
+        public int Takes { get { return (int)Native.mograph_blob_sequences(H); } }
         public float Fps { get { return Native.mograph_blob_fps(H); } }
         /// <summary>The shared floor's height; NaN for a blob built with --keep-heights.</summary>
         public float FloorHeight { get { return Native.mograph_blob_floor_height(H); } }

@@ -388,7 +388,7 @@ static class GoldenTest
             if (floor < 0) Check(float.IsNaN(g.FloorHeight), "floor height, expected NaN");
             else Check(g.FloorHeight == floor, "floor height " + g.FloorHeight + ", expected " + floor);
             Console.WriteLine("blob: " + g.BlobBytes + " bytes, " + g.Frames + " frames, " + g.Joints
-                + " joints, " + g.Nodes + " nodes, " + g.Sequences + " takes, " + g.Fps + " fps");
+                + " joints, " + g.Nodes + " nodes, " + g.Takes + " takes, " + g.Fps + " fps");
             // The database's own frames read back, and a search for one finds it.
             Take seq = g.GetTake(0);
             float[] pose = g.Pose((int)seq.FirstFrame + 5);
