@@ -159,6 +159,14 @@ namespace Mograph
         {
             return new MotionPath { segments = new uint[2 * MaxSegments] };
         }
+
+        /// <summary>Room for `k` results, for the Graph calls that write into your arrays.</summary>
+        public static MotionPath[] NewArray(int k)
+        {
+            var paths = new MotionPath[Math.Max(k, 0)];
+            for (int i = 0; i < paths.Length; i++) paths[i] = Empty();
+            return paths;
+        }
     }
 
     /// <summary>Options of a completion (MographCompletionOptions, 60 bytes).</summary>
@@ -522,14 +530,26 @@ namespace Mograph
         /// </summary>
         public MotionPath[] Complete(float[] start, float[] end, int frames, int k, CompletionOptions options)
         {
-            MotionPath[] paths = NewPaths(k);
+            MotionPath[] paths = MotionPath.NewArray(k);
+            int found = Complete(start, end, frames, options, paths);
+            Array.Resize(ref paths, found);
+            return paths;
+        }
+
+        /// <summary>
+        /// Complete into `paths` (from MotionPath.NewArray, reused from call to call): as
+        /// many results as it holds at most; returns how many were found.
+        /// </summary>
+        public int Complete(float[] start, float[] end, int frames, CompletionOptions options,
+            MotionPath[] paths)
+        {
+            if (paths == null) throw new ArgumentNullException("paths");
             UIntPtr need = Native.mograph_completion_arena_bytes(H, ref options);
             byte[] a = Arena(need);
             UIntPtr found;
             Native.Check(Native.mograph_complete(H, start, end, Native.Len(start), (uint)frames,
                 ref options, a, need, paths, Native.Len(paths.Length), out found), "mograph_complete");
-            Array.Resize(ref paths, (int)found.ToUInt32());
-            return paths;
+            return (int)found.ToUInt32();
         }
 
         /// <summary>
@@ -538,7 +558,7 @@ namespace Mograph
         /// </summary>
         public MotionPath[] Predict(float[] history, int horizon, int k, PredictionOptions options)
         {
-            MotionPath[] paths = NewPaths(k);
+            MotionPath[] paths = MotionPath.NewArray(k);
             UIntPtr need = Native.mograph_prediction_arena_bytes(ref options);
             // The optional cache of sampled poses: the same answers, several times faster.
             ulong total = need.ToUInt64()
@@ -559,13 +579,25 @@ namespace Mograph
         /// </summary>
         public float[] Restore(MotionPath path, float[] start, float[] end, int frames, RestoreOptions options)
         {
-            CheckPath(path);
-            UIntPtr need = Native.mograph_restore_arena_bytes(H, ref path, (uint)frames);
-            byte[] a = Arena(need);
             float[] outFrames = new float[frames * 3 * Joints];
-            Native.Check(Native.mograph_restore(H, ref path, start, end, Native.Len(start),
-                ref options, a, need, outFrames, Native.Len(outFrames)), "mograph_restore");
+            Restore(path, start, end, options, outFrames);
             return outFrames;
+        }
+
+        /// <summary>
+        /// Restore into `frames` (reused from call to call): as many frames as it holds
+        /// whole poses, at least 2.
+        /// </summary>
+        public void Restore(MotionPath path, float[] start, float[] end, RestoreOptions options,
+            float[] frames)
+        {
+            CheckPath(path);
+            if (frames == null) throw new ArgumentNullException("frames");
+            int n = frames.Length / Math.Max(3 * Joints, 1);
+            UIntPtr need = Native.mograph_restore_arena_bytes(H, ref path, (uint)n);
+            byte[] a = Arena(need);
+            Native.Check(Native.mograph_restore(H, ref path, start, end, Native.Len(start),
+                ref options, a, need, frames, Native.Len(frames)), "mograph_restore");
         }
 
         /// <summary>
@@ -595,13 +627,6 @@ namespace Mograph
                 r.Quaternions, Native.Len(r.Quaternions), r.Translations, Native.Len(r.Translations)),
                 "mograph_restore_rotations");
             return r;
-        }
-
-        private static MotionPath[] NewPaths(int k)
-        {
-            var paths = new MotionPath[Math.Max(k, 0)];
-            for (int i = 0; i < paths.Length; i++) paths[i] = MotionPath.Empty();
-            return paths;
         }
 
         private static void CheckPath(MotionPath path)

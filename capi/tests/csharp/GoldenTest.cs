@@ -192,6 +192,16 @@ static class GoldenTest
         Check(Throws(() => g.Complete(nan, end, frames, k, o)) == Status.BadPose, name + ": NaN pose");
 
         MotionPath[] paths = g.Complete(start, end, frames, k, o);
+        // Into a caller's array, twice (what a game loop does): the same results each time.
+        MotionPath[] reused = MotionPath.NewArray(k);
+        for (int round = 0; round < 2; round++)
+        {
+            int n = g.Complete(start, end, frames, o, reused);
+            Check(n == paths.Length, name + ": " + n + " results into a reused array");
+            for (int i = 0; i < n && i < paths.Length; i++)
+                Check(reused[i].Cost == paths[i].Cost && reused[i].Count == paths[i].Count,
+                    name + ": reused result " + i);
+        }
         Console.WriteLine(name + ": " + paths.Length + " paths, best cost "
             + (paths.Length > 0 ? paths[0].Cost.ToString("F6", CultureInfo.InvariantCulture) : "-")
             + ", " + (paths.Length > 0 ? paths[0].Jumps : 0) + " jumps, arena " + arenaBytes);
