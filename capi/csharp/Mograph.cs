@@ -106,7 +106,8 @@ namespace Mograph
         public float Distance;
     }
 
-    /// <summary>A run of database frames [First, Last] of one take.</summary>
+    /// <summary>A run of database frames [First, Last] of one take (MographSegment).</summary>
+    [StructLayout(LayoutKind.Sequential)]
     public struct Segment
     {
         public uint First;
@@ -114,17 +115,32 @@ namespace Mograph
     }
 
     /// <summary>
-    /// A found path (MographPath): segments played one after another, a jump between each.
-    /// Pass it back to Graph.Restore as it is.
+    /// A found path (MographPath, 136 bytes): segments played one after another, a jump
+    /// between each. Pass it back to Graph.Restore as it is. Blittable (the segments are 16
+    /// fields, as C# has no fixed-size array of structs without `unsafe`), so arrays of it
+    /// go to the library pinned, not copied.
     /// </summary>
     [StructLayout(LayoutKind.Sequential)]
     public struct MotionPath
     {
         public const int MaxSegments = 16;
 
-        // segments[16] of the C struct, as first, last pairs (the marshaller copies it).
-        [MarshalAs(UnmanagedType.ByValArray, SizeConst = 2 * MaxSegments)]
-        private uint[] segments;
+        private Segment s0;
+        private Segment s1;
+        private Segment s2;
+        private Segment s3;
+        private Segment s4;
+        private Segment s5;
+        private Segment s6;
+        private Segment s7;
+        private Segment s8;
+        private Segment s9;
+        private Segment s10;
+        private Segment s11;
+        private Segment s12;
+        private Segment s13;
+        private Segment s14;
+        private Segment s15;
 
         /// <summary>Segments used (jumps + 1).</summary>
         public uint Count;
@@ -135,9 +151,27 @@ namespace Mograph
 
         public Segment GetSegment(int i)
         {
-            if (i < 0 || i >= Count || segments == null)
-                throw new ArgumentOutOfRangeException("i");
-            return new Segment { First = segments[2 * i], Last = segments[2 * i + 1] };
+            if (i < 0 || i >= Count) throw new ArgumentOutOfRangeException("i");
+            switch (i)
+            {
+                case 0: return s0;
+                case 1: return s1;
+                case 2: return s2;
+                case 3: return s3;
+                case 4: return s4;
+                case 5: return s5;
+                case 6: return s6;
+                case 7: return s7;
+                case 8: return s8;
+                case 9: return s9;
+                case 10: return s10;
+                case 11: return s11;
+                case 12: return s12;
+                case 13: return s13;
+                case 14: return s14;
+                case 15: return s15;
+                default: throw new ArgumentOutOfRangeException("i");
+            }
         }
 
         /// <summary>Database frames played before retiming.</summary>
@@ -155,17 +189,10 @@ namespace Mograph
             }
         }
 
-        internal static MotionPath Empty()
-        {
-            return new MotionPath { segments = new uint[2 * MaxSegments] };
-        }
-
         /// <summary>Room for `k` results, for the Graph calls that write into your arrays.</summary>
         public static MotionPath[] NewArray(int k)
         {
-            var paths = new MotionPath[Math.Max(k, 0)];
-            for (int i = 0; i < paths.Length; i++) paths[i] = Empty();
-            return paths;
+            return new MotionPath[Math.Max(k, 0)];
         }
     }
 

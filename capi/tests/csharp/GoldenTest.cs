@@ -109,6 +109,10 @@ static class GoldenTest
             return;
         }
         float[] restored = g.Restore(paths[0], start, end, frames, r);
+        long before = GC.GetAllocatedBytesForCurrentThread();
+        g.Restore(paths[0], start, end, r, restored);
+        long garbage = GC.GetAllocatedBytesForCurrentThread() - before;
+        Check(garbage == 0, name + ": Restore into a reused array allocated " + garbage + " bytes");
         int poseLen = 3 * g.Joints;
         for (int k = 0; k < samples; k++)
         {
@@ -196,7 +200,12 @@ static class GoldenTest
         MotionPath[] reused = MotionPath.NewArray(k);
         for (int round = 0; round < 2; round++)
         {
+            long before = GC.GetAllocatedBytesForCurrentThread();
             int n = g.Complete(start, end, frames, o, reused);
+            long garbage = GC.GetAllocatedBytesForCurrentThread() - before;
+            // Once the arena has grown (round 0), a query makes no garbage: MotionPath is
+            // blittable, so the array goes to the library pinned, not marshalled.
+            if (round == 1) Check(garbage == 0, name + ": Complete into a reused array allocated " + garbage + " bytes");
             Check(n == paths.Length, name + ": " + n + " results into a reused array");
             for (int i = 0; i < n && i < paths.Length; i++)
                 Check(reused[i].Cost == paths[i].Cost && reused[i].Count == paths[i].Count,
