@@ -542,13 +542,21 @@ namespace Mograph
         public PoseMatch[] SearchPoses(float[] pose, int k, SearchMode search)
         {
             var found = new PoseMatch[Math.Max(k, 0)];
+            int n = SearchPoses(pose, search, found);
+            Array.Resize(ref found, n);
+            return found;
+        }
+
+        /// <summary>SearchPoses into `matches` (reused from call to call); returns how many.</summary>
+        public int SearchPoses(float[] pose, SearchMode search, PoseMatch[] matches)
+        {
+            if (matches == null) throw new ArgumentNullException("matches");
             UIntPtr need = Native.mograph_pose_search_arena_bytes(ref search);
             byte[] a = Arena(need);
             UIntPtr n;
             Native.Check(Native.mograph_pose_search(H, pose, Native.Len(pose), ref search, a,
-                need, found, Native.Len(found.Length), out n), "mograph_pose_search");
-            Array.Resize(ref found, (int)n.ToUInt32());
-            return found;
+                need, matches, Native.Len(matches.Length), out n), "mograph_pose_search");
+            return (int)n.ToUInt32();
         }
 
         /// <summary>
@@ -586,17 +594,25 @@ namespace Mograph
         public MotionPath[] Predict(float[] history, int horizon, int k, PredictionOptions options)
         {
             MotionPath[] paths = MotionPath.NewArray(k);
+            int found = Predict(history, horizon, options, paths);
+            Array.Resize(ref paths, found);
+            return paths;
+        }
+
+        /// <summary>Predict into `paths` (reused from call to call); returns how many.</summary>
+        public int Predict(float[] history, int horizon, PredictionOptions options, MotionPath[] paths)
+        {
+            if (paths == null) throw new ArgumentNullException("paths");
             UIntPtr need = Native.mograph_prediction_arena_bytes(ref options);
             // The optional cache of sampled poses: the same answers, several times faster.
             ulong total = need.ToUInt64()
-                + Native.mograph_prediction_cache_bytes(H, ref options, Native.Len(k)).ToUInt64();
+                + Native.mograph_prediction_cache_bytes(H, ref options, Native.Len(paths.Length)).ToUInt64();
             byte[] a = Arena((UIntPtr)total);
             UIntPtr found;
             Native.Check(Native.mograph_predict(H, history, Native.Len(history), (uint)horizon,
                 ref options, a, (UIntPtr)total, paths, Native.Len(paths.Length), out found),
                 "mograph_predict");
-            Array.Resize(ref paths, (int)found.ToUInt32());
-            return paths;
+            return (int)found.ToUInt32();
         }
 
         /// <summary>

@@ -336,6 +336,13 @@ static class GoldenTest
         uint arenaBytes = U();
         Check(Native.mograph_prediction_arena_bytes(ref o).ToUInt64() == arenaBytes, name + ": arena bytes");
         MotionPath[] paths = g.Predict(history, horizon, k, o);
+        MotionPath[] reused = MotionPath.NewArray(k);
+        g.Predict(history, horizon, o, reused);
+        long before = GC.GetAllocatedBytesForCurrentThread();
+        int again = g.Predict(history, horizon, o, reused);
+        long garbage = GC.GetAllocatedBytesForCurrentThread() - before;
+        Check(again == paths.Length && garbage == 0,
+            name + ": Predict into a reused array: " + again + " futures, " + garbage + " bytes allocated");
         Console.WriteLine(name + ": " + paths.Length + " futures, best cost "
             + (paths.Length > 0 ? paths[0].Cost.ToString("F6", CultureInfo.InvariantCulture) : "-"));
         float[] last = new float[poseLen];
