@@ -651,25 +651,39 @@ namespace Mograph
         public Rotations RestoreRotations(MotionPath path, float[] start, float[] end, int frames,
             float[] startRotations, float[] endRotations, RestoreOptions options)
         {
-            CheckPath(path);
+            Rotations r = NewRotations(frames);
+            RestoreRotations(path, start, end, startRotations, endRotations, options, r);
+            return r;
+        }
+
+        /// <summary>Room for `frames` frames of RestoreRotations' output, to reuse.</summary>
+        public Rotations NewRotations(int frames)
+        {
             int joints = SourceJoints, slots = TranslationSlots;
             if (joints == 0)
                 throw new InvalidOperationException("the graph has no rotations: build it with --rotations");
-            UIntPtr need = Native.mograph_rotation_restore_arena_bytes(H, ref path, (uint)frames);
-            byte[] a = Arena(need);
-            var r = new Rotations
+            return new Rotations
             {
                 Quaternions = new float[frames * 4 * joints],
                 Translations = new float[frames * 3 * slots],
                 Frames = frames,
             };
+        }
+
+        /// <summary>RestoreRotations into `into` (from NewRotations, reused), its Frames frames.</summary>
+        public void RestoreRotations(MotionPath path, float[] start, float[] end,
+            float[] startRotations, float[] endRotations, RestoreOptions options, Rotations into)
+        {
+            CheckPath(path);
+            if (into == null) throw new ArgumentNullException("into");
+            UIntPtr need = Native.mograph_rotation_restore_arena_bytes(H, ref path, (uint)into.Frames);
+            byte[] a = Arena(need);
             int rotationsLen = startRotations != null ? startRotations.Length
                 : endRotations != null ? endRotations.Length : 0;
             Native.Check(Native.mograph_restore_rotations(H, ref path, start, end, Native.Len(start),
                 startRotations, endRotations, Native.Len(rotationsLen), ref options, a, need,
-                r.Quaternions, Native.Len(r.Quaternions), r.Translations, Native.Len(r.Translations)),
-                "mograph_restore_rotations");
-            return r;
+                into.Quaternions, Native.Len(into.Quaternions), into.Translations,
+                Native.Len(into.Translations)), "mograph_restore_rotations");
         }
 
         private static void CheckPath(MotionPath path)

@@ -224,6 +224,10 @@ static class GoldenTest
         int frames, RestoreOptions r)
     {
         Rotations rot = g.RestoreRotations(path, start, end, frames, null, null, r);
+        long before = GC.GetAllocatedBytesForCurrentThread();
+        g.RestoreRotations(path, start, end, null, null, r, rot);
+        long garbage = GC.GetAllocatedBytesForCurrentThread() - before;
+        Check(garbage == 0, name + ": RestoreRotations into a reused one allocated " + garbage + " bytes");
         int joints = g.SourceJoints, slots = g.TranslationSlots;
         Check(rot.Quaternions.Length == frames * 4 * joints && rot.Translations.Length == frames * 3 * slots,
             name + ": rotation restore sizes");
