@@ -6,19 +6,13 @@
 
 mod common;
 
-use common::{flatten, root, run};
+use common::{build_library, flatten, root, run};
 use std::process::Command;
 
 #[test]
 fn c_program_matches_the_golden_answers() {
     let root = root();
-    // A target dir of its own: the outer `cargo test` holds the lock on the default one.
-    let td = root.join("target/capi-c");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    run(Command::new(cargo)
-        .args(["build", "-q", "-p", "mograph-capi", "--target-dir"])
-        .arg(&td)
-        .current_dir(&root));
+    let td = build_library();
     let lib = td.join("debug/libmograph_capi.a");
     assert!(lib.exists(), "{} was not built", lib.display());
     let exe = td.join("mograph_c_test");

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{flatten, root, run};
+use common::{build_library, flatten, root, run};
 use std::process::Command;
 
 #[test]
@@ -18,13 +18,7 @@ fn csharp_binding_matches_the_golden_answers() {
              (apt-get install mono-mcs mono-runtime)"
         );
     }
-    // The C test's target dir: the outer `cargo test` holds the lock on the default one.
-    let td = root.join("target/capi-c");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    run(Command::new(cargo)
-        .args(["build", "-q", "-p", "mograph-capi", "--target-dir"])
-        .arg(&td)
-        .current_dir(&root));
+    let td = build_library();
     let lib_dir = td.join("debug");
     assert!(
         lib_dir.join("libmograph_capi.so").exists(),

@@ -197,3 +197,16 @@ pub fn run(cmd: &mut Command) -> String {
     );
     text
 }
+
+/// Builds the library (static and shared) into `target/capi-c`, a target dir of its own:
+/// the outer `cargo test` holds the lock on the default one. Returns that dir.
+pub fn build_library() -> PathBuf {
+    let root = root();
+    let td = root.join("target/capi-c");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    run(Command::new(cargo)
+        .args(["build", "-q", "-p", "mograph-capi", "--target-dir"])
+        .arg(&td)
+        .current_dir(&root));
+    td
+}
