@@ -486,20 +486,25 @@ fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
 #[test]
 fn poses_can_come_from_the_graphs_own_takes() {
     let f = Files::new();
+    // A small graph of `inputs` at `out`.
+    let build = |inputs: &[String], out: &str| {
+        let mut args = vec!["build"];
+        args.extend(inputs.iter().map(String::as_str));
+        args.extend([
+            "--fps",
+            "15",
+            "--clusters",
+            "4",
+            "--code-bits",
+            "16",
+            "--out",
+            out,
+        ]);
+        let built = mograph(&args);
+        assert!(built.status.success(), "{built:?}");
+    };
     let g = f.p("take.mgb");
-    let built = mograph(&[
-        "build",
-        &f.p("take.bvh"),
-        "--fps",
-        "15",
-        "--clusters",
-        "4",
-        "--code-bits",
-        "16",
-        "--out",
-        &g,
-    ]);
-    assert!(built.status.success(), "{built:?}");
+    build(&[f.p("take.bvh")], &g);
     // One completion, its poses read from the file and then, with the file gone, from the
     // graph's take of that name (the take's name is the path it was built from).
     let ask = |out: &str| -> serde_json::Value {
@@ -593,20 +598,7 @@ fn poses_can_come_from_the_graphs_own_takes() {
         std::fs::copy(f.p("moved.bvh"), f.p(&format!("{d}/take.bvh"))).unwrap();
     }
     let twice = f.p("twice.mgb");
-    let built = mograph(&[
-        "build",
-        &f.p("a/take.bvh"),
-        &f.p("b/take.bvh"),
-        "--fps",
-        "15",
-        "--clusters",
-        "4",
-        "--code-bits",
-        "16",
-        "--out",
-        &twice,
-    ]);
-    assert!(built.status.success(), "{built:?}");
+    build(&[f.p("a/take.bvh"), f.p("b/take.bvh")], &twice);
     let e = fails_cleanly(&["search", "--graph", &twice, "--pose", "take@3"]);
     assert!(
         e.contains("2 of the graph's takes have that name") && e.contains("a/take.bvh"),
