@@ -622,6 +622,16 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn values_too_large_for_metres_are_refused() {
+        // Finite as read, but 1e300 units overflow f32 metres: an error naming the frame,
+        // not an infinite position reaching the graph.
+        let row = ROW.replacen("9.3722", "1e300", 1);
+        let e = err(&bvh("2", "0.008333", &[ROW, &row]));
+        assert_eq!(e.kind, IngestErrorKind::NonFinite);
+        assert!(e.to_string().contains("frame 1"), "{e}");
+    }
+
+    #[test]
     fn frame_time() {
         for bad in ["0", "-0.0083", "0.0"] {
             let e = err(&bvh("1", bad, &[ROW]));

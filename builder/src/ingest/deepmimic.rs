@@ -351,15 +351,9 @@ pub fn load(path: &Path, text: &str, opts: &LoadOptions) -> Result<Motion, Inges
         );
         let lerp = |k: usize| fa[k] + (fb[k] - fa[k]) * a as f64;
         let quat = |k: usize| {
-            let q = |f: &[f64]| {
-                [
-                    f[k] as f32,
-                    f[k + 1] as f32,
-                    f[k + 2] as f32,
-                    f[k + 3] as f32,
-                ]
-            };
-            let q = slerp(normalize(q(fa)), normalize(q(fb)), a);
+            // Normalized in f64: a finite but huge quaternion would overflow f32 first.
+            let q = |f: &[f64]| normalize([f[k], f[k + 1], f[k + 2], f[k + 3]]);
+            let q = slerp(q(fa), q(fb), a);
             [q[0] as f64, q[1] as f64, q[2] as f64, q[3] as f64]
         };
         local_trans[0] = [lerp(1), lerp(2), lerp(3)];
@@ -397,13 +391,16 @@ pub fn load(path: &Path, text: &str, opts: &LoadOptions) -> Result<Motion, Inges
     })
 }
 
-fn normalize(q: [f32; 4]) -> [f32; 4] {
-    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    if n < 1e-9 {
-        [1.0, 0.0, 0.0, 0.0]
-    } else {
-        [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+/// `q` scaled to unit length (the identity for a zero quaternion), in f32.
+fn normalize(q: [f64; 4]) -> [f32; 4] {
+    // Scale by the largest component first so that squaring cannot overflow.
+    let m = q.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if m < 1e-9 || !m.is_finite() {
+        return [1.0, 0.0, 0.0, 0.0];
     }
+    let q = q.map(|v| v / m);
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    q.map(|v| (v / n) as f32)
 }
 
 /// The most common non-zero frame duration (grouped to 0.1 ms).
@@ -423,7 +420,7 @@ fn most_common_duration(frames: &[Vec<f64>]) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::ingest::bvh::tests::bone_length_drift;
-    use crate::ingest::{load_bytes, load_file, test_data};
+    use crate::ingest::{bundled_data, load_bytes, load_file, test_data};
 
     #[test]
     fn clips_frame_counts_and_rates() {
@@ -454,9 +451,7 @@ mod tests {
 
     #[test]
     fn walk_pose_is_plausible() {
-        let Some(dir) = test_data("deepmimic-pybullet") else {
-            return;
-        };
+        let dir = bundled_data("deepmimic");
         let m = load_file(&dir.join("humanoid3d_walk.txt"), &LoadOptions::default()).unwrap();
         assert_eq!(m.skeleton.len(), 16);
         let idx = |n: &str| m.skeleton.names.iter().position(|x| x == n).unwrap();
@@ -474,9 +469,7 @@ mod tests {
 
     #[test]
     fn broken_clips() {
-        let Some(dir) = test_data("deepmimic-pybullet") else {
-            return;
-        };
+        let dir = bundled_data("deepmimic");
         let real = std::fs::read_to_string(dir.join("humanoid3d_walk.txt")).unwrap();
         let p = dir.join("humanoid3d_test_in_memory.txt"); // finds the real URDF next to it
         let opts = LoadOptions::default();
@@ -499,6 +492,28 @@ mod tests {
         let huge = lines[5].replacen("0.0415400000", "1e999", 1);
         let e = load_bytes(&p, edit(6, &huge).as_bytes(), &opts).unwrap_err();
         assert_eq!((e.kind, e.line), (IngestErrorKind::NonFinite, Some(6)));
+        // A finite root position too large for f32 metres: refused, naming the frame.
+        let mut far: Vec<&str> = lines[5].split(',').collect();
+        far[1] = "1e300";
+        let e = load_bytes(&p, edit(6, &far.join(",")).as_bytes(), &opts).unwrap_err();
+        assert_eq!(e.kind, IngestErrorKind::NonFinite);
+        assert!(e.to_string().contains("frame"), "{e}");
+        // A quaternion of any finite length is a rotation: 1e54 times the real one loads
+        // as the real one (it was cast to f32 before normalizing, and overflowed).
+        let mut long: Vec<String> = lines[5].split(',').map(str::to_string).collect();
+        for v in &mut long[4..8] {
+            *v = format!("{:e}", v.trim().parse::<f64>().unwrap() * 1e54);
+        }
+        let scaled = load_bytes(&p, edit(6, &long.join(",")).as_bytes(), &opts).unwrap();
+        let plain = load_bytes(&p, real.as_bytes(), &opts).unwrap();
+        assert_eq!(scaled.frames(), plain.frames());
+        let worst = scaled
+            .positions
+            .iter()
+            .zip(&plain.positions)
+            .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "{worst}");
         let cut = lines[..7].join("\n");
         let e = load_bytes(&p, cut.as_bytes(), &opts).unwrap_err();
         assert_eq!(e.kind, IngestErrorKind::TruncatedMotion);

@@ -304,7 +304,11 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
     let motion = match detect(path, bytes) {
         Detected::Bvh => bvh::parse(path, &String::from_utf8_lossy(bytes))?,
         // DeepMimic resamples internally (its frame durations vary).
-        Detected::DeepMimic => return deepmimic::load(path, &String::from_utf8_lossy(bytes), opts),
+        Detected::DeepMimic => {
+            let m = deepmimic::load(path, &String::from_utf8_lossy(bytes), opts)?;
+            check_finite(path, &m)?;
+            return Ok(m);
+        }
         Detected::Expmap { .. } => expmap::load(path, &String::from_utf8_lossy(bytes), opts)?,
         Detected::NotMotion(why) => {
             return Err(IngestError::new(
@@ -315,10 +319,51 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
             ))
         }
     };
-    Ok(match opts.fps {
+    let motion = match opts.fps {
         Some(fps) => resample::resample(&motion, fps),
         None => motion,
-    })
+    };
+    check_finite(path, &motion)?;
+    Ok(motion)
+}
+
+/// Every value each parser read was finite, but values too large for metres in f32 (a root
+/// 1e300 units away) overflow on the way: refuse them here, naming the frame, rather than
+/// let them reach the graph.
+fn check_finite(path: &Path, m: &Motion) -> Result<(), IngestError> {
+    let joints = m.skeleton.len().max(1);
+    let bad = |what: &str, i: usize, per_frame: usize| {
+        let frame = i / per_frame.max(1);
+        let joint = m
+            .skeleton
+            .names
+            .get(i % per_frame.max(1))
+            .map(String::as_str);
+        IngestError::new(
+            path,
+            None,
+            IngestErrorKind::NonFinite,
+            match joint.filter(|_| per_frame == joints) {
+                Some(j) => format!("frame {frame}, joint {j}: {what} too large to represent"),
+                None => format!("frame {frame}: {what} too large to represent"),
+            },
+        )
+    };
+    let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
+    if let Some(i) = m.positions.iter().position(|p| !finite(p)) {
+        return Err(bad("position", i, joints));
+    }
+    if let Some(r) = &m.rotations {
+        if let Some(i) = r.iter().position(|q| !finite(q)) {
+            return Err(bad("rotation", i, joints));
+        }
+    }
+    if let Some(t) = &m.root_translation {
+        if let Some(i) = t.iter().position(|p| !finite(p)) {
+            return Err(bad("root translation", i, 1));
+        }
+    }
+    Ok(())
 }
 
 /// Root of the shared data set used by the tests, or `None` (with a note) when it is absent,
@@ -339,6 +384,15 @@ pub(crate) fn test_data(sub: &str) -> Option<PathBuf> {
         eprintln!("note: {} absent, skipping real-data test", p.display());
         None
     }
+}
+
+/// A folder of the real mocap bundled with the repository (`data/`, with its licenses): what
+/// tests that must run in a fresh clone read.
+#[cfg(test)]
+pub(crate) fn bundled_data(sub: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data")
+        .join(sub)
 }
 
 #[cfg(test)]
@@ -390,14 +444,13 @@ mod tests {
     /// Every prefix / byte edit of real files must give Ok or Err, never a panic.
     #[test]
     fn never_panics_on_cut_or_edited_files() {
-        let Some(root) = test_data("") else { return };
         let opts = LoadOptions::default();
         for rel in [
-            "cmu-bvh-cgspeed/02_01.bvh",
-            "deepmimic-pybullet/humanoid3d_kick.txt",
-            "cmu-expmap-dmgnn/train/running/running_1.txt.gz",
+            "cmu/02_01.bvh",
+            "deepmimic/humanoid3d_kick.txt",
+            "cmu-expmap/running/running_1.txt.gz",
         ] {
-            let path = root.join(rel);
+            let path = bundled_data(rel);
             let full = read_bytes(&path).unwrap();
             let bytes = &full[..full.len().min(40_000)];
             for cut in (0..bytes.len()).step_by(997) {
