@@ -31,6 +31,7 @@ fn main() -> anyhow::Result<()> {
         test: vec![PathBuf::from(&args[1])],
         graph: None,
         fps: Some(30.0),
+        joint_map: None,
     };
     let seconds: Vec<f32> = if args.len() > 2 && args[2] == "none" {
         vec![]

@@ -29,6 +29,9 @@ pub struct BuildOptions {
     /// Keep every take at the height it was recorded at, instead of moving each onto one
     /// floor ([`ingest::floor`]).
     pub keep_heights: bool,
+    /// Map every take onto the canonical joints with this instead of a built-in table
+    /// (rigs the tables do not know; `mograph build --joint-map`).
+    pub joint_map: Option<std::sync::Arc<ingest::JointMap>>,
 }
 
 /// Where the blob's transition network comes from (restore blends jumps without one).
@@ -75,6 +78,7 @@ impl Default for BuildOptions {
             transition: NetSource::None,
             rotations: None,
             keep_heights: false,
+            joint_map: None,
         }
     }
 }
@@ -210,6 +214,7 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
         &inputs,
         &LoadOptions {
             fps: opts.fps,
+            joint_map: opts.joint_map.clone(),
             ..Default::default()
         },
         Some(&|done, total| {
@@ -252,8 +257,13 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
         );
     }
     if motions.is_empty() {
+        // With --skip-bad every file may have been malformed: say so, and why the first was.
+        let bad_note = match bad.first() {
+            Some(first) => format!("{} malformed, the first: {first}; ", bad.len()),
+            None => String::new(),
+        };
         bail!(
-            "no motion data found in {} ({} non-motion files passed over)",
+            "no motion data found in {} ({bad_note}{} non-motion files passed over)",
             inputs
                 .iter()
                 .map(|p| p.display().to_string())

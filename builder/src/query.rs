@@ -2,7 +2,7 @@
 //! the options, and results restored to frames. The CLI, the demo and the evaluations use
 //! these; a game engine would call the runtime jobs directly.
 
-use crate::ingest::{self, canonical, LoadOptions};
+use crate::ingest::{self, canonical, JointMap, LoadOptions};
 use anyhow::{anyhow, bail, Context};
 use mograph_runtime::blob::SequenceRef;
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
@@ -12,6 +12,7 @@ use mograph_runtime::search::{
 };
 use mograph_runtime::{Arena, Blob};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// `FILE@FRAME`: a motion file and a 0-based frame in it (at the graph's frame rate). Where
 /// no file of that name exists, `FILE` may name one of the graph's own takes, as `search`
@@ -44,7 +45,13 @@ impl std::str::FromStr for FrameRef {
 /// Loads a motion file as canonical positions at the blob's rate (frame-major, 17 joints),
 /// moved onto the floor the blob's takes were put on ([`ingest::floor`]), or at its recorded
 /// height when the blob kept its takes' heights (`mograph build --keep-heights`).
-pub fn load_canonical(path: &Path, blob: &Blob) -> anyhow::Result<Vec<[f32; 3]>> {
+///
+/// `joint_map` maps a rig no built-in table knows (the map the graph was built with).
+pub fn load_canonical(
+    path: &Path,
+    blob: &Blob,
+    joint_map: Option<&Arc<JointMap>>,
+) -> anyhow::Result<Vec<[f32; 3]>> {
     let fps = blob.fps();
     if !path.exists() {
         bail!("{}: no such file", path.display());
@@ -53,6 +60,7 @@ pub fn load_canonical(path: &Path, blob: &Blob) -> anyhow::Result<Vec<[f32; 3]>>
         path,
         &LoadOptions {
             fps: Some(fps),
+            joint_map: joint_map.cloned(),
             ..Default::default()
         },
     )?;
@@ -64,15 +72,25 @@ pub fn load_canonical(path: &Path, blob: &Blob) -> anyhow::Result<Vec<[f32; 3]>>
     })
 }
 
+/// The map of `--joint-map FILE`, read and checked, when given.
+pub fn read_joint_map(path: Option<&Path>) -> anyhow::Result<Option<Arc<JointMap>>> {
+    path.map(|p| JointMap::read(p).map(Arc::new)).transpose()
+}
+
 /// `count` frames ending at `r.frame` (clamped at the start of the file), as
 /// [`load_canonical`] reads them for `blob`, or from the graph's take of that name.
-pub fn load_frames(r: &FrameRef, blob: &Blob, count: usize) -> anyhow::Result<Vec<[f32; 3]>> {
+pub fn load_frames(
+    r: &FrameRef,
+    blob: &Blob,
+    count: usize,
+    joint_map: Option<&Arc<JointMap>>,
+) -> anyhow::Result<Vec<[f32; 3]>> {
     let fps = blob.fps();
     // A file is read onto the canonical skeleton; a take is the blob's own poses.
     let (pos, what, j) = match graph_take(blob, r)? {
         Some(take) => (take_frames(blob, &take)?, "the graph's take", blob.joints()),
         None => (
-            load_canonical(&r.path, blob)?,
+            load_canonical(&r.path, blob, joint_map)?,
             "the file",
             canonical::JOINTS.len(),
         ),

@@ -68,6 +68,7 @@ fn load(file: &Path, skeleton: Option<PathBuf>) -> Result<(), ingest::IngestErro
     let opts = LoadOptions {
         fps: Some(30.0),
         skeleton_override: skeleton,
+        ..Default::default()
     };
     let m = ingest::load_file(file, &opts)?;
     canonical::to_canonical(&m)?;

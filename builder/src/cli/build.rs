@@ -75,11 +75,16 @@ pub struct BuildArgs {
     /// lowered so its standing ankles are 10 cm up; see the README, "One floor").
     #[arg(long)]
     pub keep_heights: bool,
+    /// Map the takes onto the canonical joints with this file (`Canonical = SourceJoint`
+    /// lines) instead of a built-in table: for rigs the tables do not know (README, "Your
+    /// own rig").
+    #[arg(long, value_name = "FILE")]
+    pub joint_map: Option<PathBuf>,
 }
 
 impl BuildArgs {
     /// The pipeline options these arguments ask for (`--transition-net` is read by [`run`]).
-    pub fn options(&self) -> BuildOptions {
+    pub fn options(&self) -> anyhow::Result<BuildOptions> {
         let train = TrainOptions {
             time_budget: Some(Duration::from_secs_f64(self.train_minutes.max(0.0) * 60.0)),
             ..TrainOptions::default()
@@ -91,7 +96,11 @@ impl BuildArgs {
         } else {
             NetSource::Auto(train)
         };
-        BuildOptions {
+        let joint_map = match &self.joint_map {
+            Some(p) => Some(std::sync::Arc::new(crate::ingest::JointMap::read(p)?)),
+            None => None,
+        };
+        Ok(BuildOptions {
             transition,
             fps: self.fps,
             graph: GraphOptions {
@@ -113,7 +122,8 @@ impl BuildArgs {
                 _ => None,
             },
             keep_heights: self.keep_heights,
-        }
+            joint_map,
+        })
     }
 }
 
@@ -143,7 +153,7 @@ pub fn run(args: BuildArgs) -> anyhow::Result<()> {
         args.train_minutes.is_finite() && args.train_minutes > 0.0,
         "--train-minutes must be positive"
     );
-    let mut options = args.options();
+    let mut options = args.options()?;
     if let Some(p) = &args.transition_net {
         let bytes = std::fs::read(p)
             .with_context(|| format!("reading the transition network {}", p.display()))?;

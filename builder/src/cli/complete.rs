@@ -54,6 +54,10 @@ pub struct CompleteArgs {
     /// Without it the results are only summarized on the terminal.
     #[arg(long, short)]
     pub out: Option<PathBuf>,
+    /// Map pose files of a rig no built-in table knows onto the canonical joints (the
+    /// `--joint-map` the graph was built with).
+    #[arg(long, value_name = "FILE")]
+    pub joint_map: Option<PathBuf>,
     /// How results are restored (transition, foot lock).
     // Last: clap lists the flattened flags under their own heading.
     #[command(flatten)]
@@ -76,8 +80,9 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     output::check_out(a.out.as_deref(), &blob)?;
     let frames = frames_for(a.seconds, blob.fps())?;
-    let start = query::load_frames(&a.from, &blob, 1)?;
-    let end = query::load_frames(&a.to, &blob, 1)?;
+    let map = query::read_joint_map(a.joint_map.as_deref())?;
+    let start = query::load_frames(&a.from, &blob, 1, map.as_ref())?;
+    let end = query::load_frames(&a.to, &blob, 1, map.as_ref())?;
     let options = CompletionOptions {
         max_jumps: a.jumps,
         beam: a.beam,

@@ -74,7 +74,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     println!("wrote {}", blob_path.display());
 
     let blob = Blob::open(&report.blob).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let take = query::load_canonical(&held_out, &blob)?;
+    let take = query::load_canonical(&held_out, &blob, None)?;
     let j = blob.joints();
     let frames_in_take = take.len() / j;
     let name = held_out.file_name().unwrap_or_default().to_string_lossy();

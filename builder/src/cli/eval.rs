@@ -43,6 +43,10 @@ pub struct EvalArgs {
     /// Resample to this rate (prediction: the preset's rate unless given).
     #[arg(long)]
     pub fps: Option<f32>,
+    /// Map both parts onto the canonical joints with this file, for a rig no built-in
+    /// table knows (README, "Your own rig").
+    #[arg(long, value_name = "FILE")]
+    pub joint_map: Option<PathBuf>,
     /// Write the results here as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -264,6 +268,7 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
         test: a.test.clone(),
         graph: a.graph.clone(),
         fps: a.fps,
+        joint_map: crate::query::read_joint_map(a.joint_map.as_deref())?,
     };
     match a.kind {
         Kind::Prediction => {

@@ -38,6 +38,10 @@ pub struct PredictArgs {
     /// Without it the results are only summarized on the terminal.
     #[arg(long, short)]
     pub out: Option<PathBuf>,
+    /// Map pose files of a rig no built-in table knows onto the canonical joints (the
+    /// `--joint-map` the graph was built with).
+    #[arg(long, value_name = "FILE")]
+    pub joint_map: Option<PathBuf>,
     /// How results are restored (transition, foot lock).
     // Last: clap lists the flattened flags under their own heading.
     #[command(flatten)]
@@ -55,7 +59,8 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     output::check_out(a.out.as_deref(), &blob)?;
     let horizon = frames_for(a.seconds, blob.fps())? - 1;
-    let history = query::load_frames(&a.history, &blob, a.observed)?;
+    let map = query::read_joint_map(a.joint_map.as_deref())?;
+    let history = query::load_frames(&a.history, &blob, a.observed, map.as_ref())?;
     let options = PredictionOptions {
         max_jumps: a.jumps,
         search: if a.exact || blob.index().is_none() {

@@ -22,13 +22,18 @@ pub struct SearchArgs {
     /// Compare with every frame instead of the hashed index.
     #[arg(long)]
     pub exact: bool,
+    /// Map pose files of a rig no built-in table knows onto the canonical joints (the
+    /// `--joint-map` the graph was built with).
+    #[arg(long, value_name = "FILE")]
+    pub joint_map: Option<PathBuf>,
 }
 
 /// Runs `mograph search`.
 pub fn run(a: SearchArgs) -> anyhow::Result<()> {
     let bytes = read_blob(&a.graph)?;
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let pose = query::load_frames(&a.pose, &blob, 1)?;
+    let map = query::read_joint_map(a.joint_map.as_deref())?;
+    let pose = query::load_frames(&a.pose, &blob, 1, map.as_ref())?;
     let mode = if a.exact || blob.index().is_none() {
         SearchMode::Exact
     } else {

@@ -28,6 +28,8 @@ pub struct DataSpec {
     pub graph: Option<PathBuf>,
     /// Resample everything to this rate.
     pub fps: Option<f32>,
+    /// Map both parts onto the canonical joints with this (`--joint-map`).
+    pub joint_map: Option<std::sync::Arc<crate::ingest::JointMap>>,
 }
 
 /// Loaded train and test parts and the graph blob.
@@ -110,12 +112,13 @@ impl EvalData {
     }
 }
 
-fn load_part(what: &str, inputs: &[PathBuf], fps: Option<f32>) -> anyhow::Result<LoadedDatabase> {
+fn load_part(what: &str, inputs: &[PathBuf], spec: &DataSpec) -> anyhow::Result<LoadedDatabase> {
     ensure!(!inputs.is_empty(), "no --{what} inputs given");
     let db = pipeline::load(
         inputs,
         &BuildOptions {
-            fps,
+            fps: spec.fps,
+            joint_map: spec.joint_map.clone(),
             ..Default::default()
         },
     )
@@ -129,8 +132,8 @@ fn load_part(what: &str, inputs: &[PathBuf], fps: Option<f32>) -> anyhow::Result
 
 /// Loads both parts (checking they agree on the frame rate) and builds or reads the graph.
 pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
-    let train = load_part("train", &spec.train, spec.fps)?;
-    let test = load_part("test", &spec.test, spec.fps)?;
+    let train = load_part("train", &spec.train, spec)?;
+    let test = load_part("test", &spec.test, spec)?;
     if (train.fps - test.fps).abs() > 1e-3 {
         bail!(
             "test data is at {} fps but the training data at {} fps: pass --fps (or a --preset) to resample both",
@@ -319,6 +322,7 @@ mod tests {
             test: vec![f("walking", 5), f("running", 5)],
             graph: None,
             fps: Some(fps),
+            joint_map: None,
         }
     }
 

@@ -424,6 +424,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Motion, IngestError> {
                 .collect(),
             unit_m: scale as f32,
         }),
+        joint_map: None,
     })
 }
 

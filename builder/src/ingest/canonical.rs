@@ -55,8 +55,11 @@ enum Src {
     J(&'static str),
     /// The midpoint of two source joints.
     Mid(&'static str, &'static str),
+    /// The first of these source joints the skeleton has (rigs differ in how many spine
+    /// and neck joints they carry).
+    Any(&'static [&'static str]),
 }
-use Src::{Mid, J};
+use Src::{Any, Mid, J};
 
 /// Source joints per family, in [`JOINTS`] order.
 fn table(family: Family) -> Option<[Src; 17]> {
@@ -177,25 +180,169 @@ fn table(family: Family) -> Option<[Src; 17]> {
             J("relbow"),
             J("rwrist"),
         ],
+        // MotionBuilder / HumanIK names: LAFAN1, Mixamo (after its `mixamorig:` prefix),
+        // Rokoko and most BVH exports. The thorax is the highest spine joint there is.
+        Family::HumanIk => [
+            J("Hips"),
+            J("RightUpLeg"),
+            J("RightLeg"),
+            J("RightFoot"),
+            J("LeftUpLeg"),
+            J("LeftLeg"),
+            J("LeftFoot"),
+            J("Spine"),
+            Any(&["Spine3", "Spine2", "Spine1", "Chest"]),
+            Any(&["Neck", "Neck1"]),
+            J("Head"),
+            J("LeftArm"),
+            J("LeftForeArm"),
+            J("LeftHand"),
+            J("RightArm"),
+            J("RightForeArm"),
+            J("RightHand"),
+        ],
+        // Unreal Engine's mannequin (UE4: spine_01..03, UE5: spine_01..05).
+        Family::UnrealMannequin => [
+            J("pelvis"),
+            J("thigh_r"),
+            J("calf_r"),
+            J("foot_r"),
+            J("thigh_l"),
+            J("calf_l"),
+            J("foot_l"),
+            J("spine_01"),
+            Any(&["spine_05", "spine_03", "spine_02"]),
+            J("neck_01"),
+            J("head"),
+            J("upperarm_l"),
+            J("lowerarm_l"),
+            J("hand_l"),
+            J("upperarm_r"),
+            J("lowerarm_r"),
+            J("hand_r"),
+        ],
         Family::Canonical => JOINTS.map(J),
         Family::Unknown => return None,
     })
 }
 
+/// A joint name without a namespace or path prefix (`mixamorig:Hips`, `Armature|Hips`).
+fn bare(name: &str) -> &str {
+    name.rsplit([':', '|']).next().unwrap_or(name)
+}
+
+/// Index of the joint called `name`, exactly or after its prefix (see [`bare`]).
+fn find(skel: &Skeleton, name: &str) -> Option<usize> {
+    let names = &skel.names;
+    names
+        .iter()
+        .position(|x| x == name)
+        .or_else(|| names.iter().position(|x| bare(x) == name))
+}
+
+/// A user's mapping onto the canonical joints, for rigs no built-in table knows: for each
+/// canonical joint (in [`JOINTS`] order) the source joint, or two whose midpoint it is.
+///
+/// Text form (`mograph build --joint-map FILE`), one canonical joint a line, `#` comments:
+///
+/// ```text
+/// Hips = pelvis
+/// Thorax = spine_03            # or the point between two joints:
+/// Thorax = clavicle_l + clavicle_r
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct JointMap {
+    /// Per canonical joint: the source joint name, and a second one to average with.
+    pub sources: Vec<(String, Option<String>)>,
+}
+
+impl JointMap {
+    /// Parses the text form; every canonical joint must be given once.
+    pub fn parse(text: &str) -> Result<JointMap, String> {
+        let mut sources: Vec<Option<(String, Option<String>)>> = vec![None; JOINTS.len()];
+        for (n, raw) in text.lines().enumerate() {
+            let line = raw.split('#').next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            let at = |m: String| format!("line {}: {m}", n + 1);
+            let (canon, src) = line
+                .split_once('=')
+                .ok_or_else(|| at(format!("expected `Canonical = SourceJoint`, got {line:?}")))?;
+            let canon = canon.trim();
+            let j = JOINTS.iter().position(|c| *c == canon).ok_or_else(|| {
+                at(format!(
+                    "{canon:?} is not a canonical joint (they are: {})",
+                    JOINTS.join(", ")
+                ))
+            })?;
+            let mut parts = src.split('+').map(str::trim);
+            let a = parts.next().unwrap_or("");
+            let b = parts.next();
+            if a.is_empty() || b == Some("") || parts.next().is_some() {
+                return Err(at(format!(
+                    "{canon}: expected one source joint or two joined by `+`, got {:?}",
+                    src.trim()
+                )));
+            }
+            if sources[j].is_some() {
+                return Err(at(format!("{canon} is given twice")));
+            }
+            sources[j] = Some((a.to_string(), b.map(str::to_string)));
+        }
+        let missing: Vec<&str> = JOINTS
+            .iter()
+            .zip(&sources)
+            .filter(|(_, s)| s.is_none())
+            .map(|(c, _)| *c)
+            .collect();
+        if !missing.is_empty() {
+            return Err(format!("no source joint for {}", missing.join(", ")));
+        }
+        Ok(JointMap {
+            sources: sources.into_iter().flatten().collect(),
+        })
+    }
+
+    /// Reads and parses a map file.
+    pub fn read(path: &std::path::Path) -> anyhow::Result<JointMap> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        JointMap::parse(&text).map_err(|e| anyhow::anyhow!("joint map {}: {e}", path.display()))
+    }
+
+    /// Source joint indices on `skel`, or the first name it lacks.
+    fn resolve(&self, skel: &Skeleton) -> Result<Vec<(usize, usize)>, String> {
+        self.sources
+            .iter()
+            .map(|(a, b)| {
+                let ia = find(skel, a).ok_or_else(|| a.clone())?;
+                let ib = match b {
+                    Some(b) => find(skel, b).ok_or_else(|| b.clone())?,
+                    None => ia,
+                };
+                Ok((ia, ib))
+            })
+            .collect()
+    }
+}
+
 /// Source joint indices (one, or two to average) for each canonical joint, or `None` when a
 /// name is missing.
 fn resolve(skel: &Skeleton, family: Family) -> Option<Vec<(usize, usize)>> {
-    let find = |n: &str| skel.names.iter().position(|x| x == n);
+    let find = |n: &str| find(skel, n);
     table(family)?
         .iter()
         .map(|s| match *s {
             J(a) => find(a).map(|i| (i, i)),
             Mid(a, b) => Some((find(a)?, find(b)?)),
+            Any(names) => names.iter().find_map(|n| find(n)).map(|i| (i, i)),
         })
         .collect()
 }
 
-const ALL: [Family; 7] = [
+/// Families in the order they are tried: the specific tables before the general ones.
+const ALL: [Family; 9] = [
     Family::CmuBvhMax,
     Family::CmuBvhMb,
     Family::BandaiNamco,
@@ -203,6 +350,8 @@ const ALL: [Family; 7] = [
     Family::CmuExpmap38,
     Family::H36mExpmap32,
     Family::Canonical,
+    Family::HumanIk,
+    Family::UnrealMannequin,
 ];
 
 /// Which family's canonical table fits `skel`: `hint` first (e.g. the family the loader
@@ -216,28 +365,47 @@ pub fn family_of(skel: &Skeleton, hint: Option<Family>) -> Option<Family> {
 /// For each canonical joint, the two source joints whose midpoint it is (the same joint
 /// twice for a plain pick), as [`to_canonical`] maps `m`.
 pub fn canonical_sources(m: &Motion) -> Option<Vec<(usize, usize)>> {
+    if let Some(map) = &m.joint_map {
+        return map.resolve(&m.skeleton).ok();
+    }
     let family = family_of(&m.skeleton, Some(m.family))?;
     resolve(&m.skeleton, family)
+}
+
+/// Why `m` has no canonical mapping: its joints, and what to do about it.
+fn unmapped(m: &Motion) -> IngestError {
+    const SHOWN: usize = 40;
+    let mut names: Vec<&str> = m
+        .skeleton
+        .names
+        .iter()
+        .take(SHOWN)
+        .map(String::as_str)
+        .collect();
+    if m.skeleton.len() > SHOWN {
+        names.push("...");
+    }
+    let why = match m.joint_map.as_ref().map(|map| map.resolve(&m.skeleton)) {
+        Some(Err(missing)) => format!("the joint map names {missing:?}, which this skeleton lacks"),
+        _ => format!(
+            "no built-in table knows this {}-joint skeleton; pass --joint-map FILE (README, \
+             \"Your own rig\")",
+            m.skeleton.len()
+        ),
+    };
+    IngestError::new(
+        &m.source,
+        None,
+        IngestErrorKind::UnknownSkeleton,
+        format!("{why}; its joints: {}", names.join(", ")),
+    )
 }
 
 /// Map a motion onto the canonical 17 joints (global positions gathered from the source;
 /// rotations are dropped). Offsets are the mean bone vectors over all frames, in the
 /// global frame (a summary of bone lengths, not a rest pose).
 pub fn to_canonical(m: &Motion) -> Result<Motion, IngestError> {
-    let unknown = || {
-        IngestError::new(
-            &m.source,
-            None,
-            IngestErrorKind::UnknownSkeleton,
-            format!(
-                "no canonical mapping for this {}-joint skeleton (root {:?})",
-                m.skeleton.len(),
-                m.skeleton.names.first()
-            ),
-        )
-    };
-    let family = family_of(&m.skeleton, Some(m.family)).ok_or_else(unknown)?;
-    let picks = resolve(&m.skeleton, family).ok_or_else(unknown)?;
+    let picks = canonical_sources(m).ok_or_else(|| unmapped(m))?;
     let frames = m.frames();
     let mut positions = Vec::with_capacity(frames * JOINTS.len());
     for f in 0..frames {
@@ -275,6 +443,7 @@ pub fn to_canonical(m: &Motion) -> Result<Motion, IngestError> {
         rotations: None,
         root_translation: None,
         bvh: None,
+        joint_map: None,
     })
 }
 
@@ -341,6 +510,214 @@ mod tests {
         }
     }
 
+    /// A standing rig in BVH (centimetres, facing +z, zero rotations, two frames) with
+    /// `names` for the joints of [`RIG`].
+    fn rig_bvh(names: &[&str]) -> String {
+        let mut out = String::from("HIERARCHY\n");
+        let mut depth = Vec::new();
+        for (j, (_, parent, off)) in RIG.iter().enumerate() {
+            while depth.last().is_some_and(|d| Some(*d) != *parent) {
+                depth.pop();
+                out += &format!("{}}}\n", "\t".repeat(depth.len()));
+            }
+            let tab = "\t".repeat(depth.len());
+            let kind = if j == 0 { "ROOT" } else { "JOINT" };
+            out += &format!("{tab}{kind} {}\n{tab}{{\n", names[j]);
+            out += &format!("{tab}\tOFFSET {} {} {}\n", off[0], off[1], off[2]);
+            let ch = if j == 0 {
+                "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+            } else {
+                "3 Zrotation Xrotation Yrotation"
+            };
+            out += &format!("{tab}\tCHANNELS {ch}\n");
+            depth.push(j);
+        }
+        while depth.pop().is_some() {
+            out += &format!("{}}}\n", "\t".repeat(depth.len()));
+        }
+        let row = |x: f32| {
+            let mut r = format!("{x} 95 0 0 0 0");
+            r += &" 0 0 0".repeat(RIG.len() - 1);
+            r + "\n"
+        };
+        out + "MOTION\nFrames: 2\nFrame Time: 0.0333333\n" + &row(0.0) + &row(1.0)
+    }
+
+    /// (HumanIK name, parent, offset in cm): a LAFAN1-like rig. Left is +x (facing +z).
+    const RIG: [(&str, Option<usize>, [f32; 3]); 22] = [
+        ("Hips", None, [0.0, 0.0, 0.0]),
+        ("LeftUpLeg", Some(0), [9.0, -5.0, 0.0]),
+        ("LeftLeg", Some(1), [0.0, -42.0, 0.0]),
+        ("LeftFoot", Some(2), [0.0, -40.0, 0.0]),
+        ("LeftToe", Some(3), [0.0, -6.0, 12.0]),
+        ("RightUpLeg", Some(0), [-9.0, -5.0, 0.0]),
+        ("RightLeg", Some(5), [0.0, -42.0, 0.0]),
+        ("RightFoot", Some(6), [0.0, -40.0, 0.0]),
+        ("RightToe", Some(7), [0.0, -6.0, 12.0]),
+        ("Spine", Some(0), [0.0, 10.0, 0.0]),
+        ("Spine1", Some(9), [0.0, 12.0, 0.0]),
+        ("Spine2", Some(10), [0.0, 12.0, 0.0]),
+        ("Neck", Some(11), [0.0, 14.0, 0.0]),
+        ("Head", Some(12), [0.0, 10.0, 0.0]),
+        ("LeftShoulder", Some(11), [4.0, 11.0, 0.0]),
+        ("LeftArm", Some(14), [13.0, 0.0, 0.0]),
+        ("LeftForeArm", Some(15), [27.0, 0.0, 0.0]),
+        ("LeftHand", Some(16), [25.0, 0.0, 0.0]),
+        ("RightShoulder", Some(11), [-4.0, 11.0, 0.0]),
+        ("RightArm", Some(18), [-13.0, 0.0, 0.0]),
+        ("RightForeArm", Some(19), [-27.0, 0.0, 0.0]),
+        ("RightHand", Some(20), [-25.0, 0.0, 0.0]),
+    ];
+
+    /// The same rig under Unreal mannequin names (UE4).
+    const UNREAL: [&str; 22] = [
+        "pelvis",
+        "thigh_l",
+        "calf_l",
+        "foot_l",
+        "ball_l",
+        "thigh_r",
+        "calf_r",
+        "foot_r",
+        "ball_r",
+        "spine_01",
+        "spine_02",
+        "spine_03",
+        "neck_01",
+        "head",
+        "clavicle_l",
+        "upperarm_l",
+        "lowerarm_l",
+        "hand_l",
+        "clavicle_r",
+        "upperarm_r",
+        "lowerarm_r",
+        "hand_r",
+    ];
+
+    fn load_rig(text: &str, map: Option<JointMap>) -> Result<Motion, crate::ingest::IngestError> {
+        let opts = LoadOptions {
+            joint_map: map.map(std::sync::Arc::new),
+            ..Default::default()
+        };
+        crate::ingest::load_bytes(std::path::Path::new("rig.bvh"), text.as_bytes(), &opts)
+    }
+
+    /// The canonical pose of the standing rig: every joint where its source joint stands.
+    fn check_standing_rig(c: &Motion) {
+        let f = c.frame(0);
+        let at = |j: &str| f[JOINTS.iter().position(|n| *n == j).unwrap()];
+        let close = |a: [f32; 3], b: [f32; 3]| dist(a, b) < 1e-4;
+        // Hips 95 cm up, the left hip 9 cm to the left (+x) and 5 cm down.
+        assert!(close(at("Hips"), [0.0, 0.95, 0.0]), "{:?}", at("Hips"));
+        assert!(close(at("LeftUpLeg"), [0.09, 0.90, 0.0]));
+        assert!(close(at("RightFoot"), [-0.09, 0.08, 0.0]));
+        // The thorax is the highest spine joint (Spine2 / spine_03), 34 cm above the hips.
+        assert!(close(at("Thorax"), [0.0, 1.29, 0.0]), "{:?}", at("Thorax"));
+        assert!(close(at("Neck"), [0.0, 1.43, 0.0]));
+        assert!(close(at("LeftArm"), [0.17, 1.40, 0.0]));
+        assert!(close(at("RightHand"), [-0.69, 1.40, 0.0]));
+    }
+
+    #[test]
+    fn humanik_and_unreal_rigs_map_without_a_table_file() {
+        let names: Vec<&str> = RIG.iter().map(|r| r.0).collect();
+        let m = load_rig(&rig_bvh(&names), None).unwrap();
+        assert_eq!(
+            family_of(&m.skeleton, Some(m.family)),
+            Some(Family::HumanIk)
+        );
+        check_standing_rig(&to_canonical(&m).unwrap());
+        // Mixamo: the same names behind a namespace.
+        let mixamo: Vec<String> = names.iter().map(|n| format!("mixamorig:{n}")).collect();
+        let mixamo: Vec<&str> = mixamo.iter().map(String::as_str).collect();
+        let m = load_rig(&rig_bvh(&mixamo), None).unwrap();
+        check_standing_rig(&to_canonical(&m).unwrap());
+        let m = load_rig(&rig_bvh(&UNREAL), None).unwrap();
+        assert_eq!(
+            family_of(&m.skeleton, Some(m.family)),
+            Some(Family::UnrealMannequin)
+        );
+        check_standing_rig(&to_canonical(&m).unwrap());
+    }
+
+    #[test]
+    fn a_joint_map_maps_any_rig() {
+        // The Unreal names renamed beyond recognition: no table knows them.
+        let odd: Vec<String> = UNREAL.iter().map(|n| format!("Bone_{n}")).collect();
+        let odd: Vec<&str> = odd.iter().map(String::as_str).collect();
+        let text = rig_bvh(&odd);
+        let e = to_canonical(&load_rig(&text, None).unwrap()).unwrap_err();
+        assert_eq!(e.kind, IngestErrorKind::UnknownSkeleton);
+        let msg = e.to_string();
+        assert!(
+            msg.contains("--joint-map") && msg.contains("Bone_pelvis"),
+            "{msg}"
+        );
+        let map = "\
+            # canonical = source\n\
+            Hips = Bone_pelvis\n RightUpLeg = Bone_thigh_r\n RightLeg = Bone_calf_r\n\
+            RightFoot = Bone_foot_r\n LeftUpLeg = Bone_thigh_l\n LeftLeg = Bone_calf_l\n\
+            LeftFoot = Bone_foot_l\n Spine = Bone_spine_01\n\
+            Thorax = Bone_clavicle_l + Bone_clavicle_r   # the midpoint, 1 cm below spine_03's end\n\
+            Neck = Bone_neck_01\n Head = Bone_head\n LeftArm = Bone_upperarm_l\n\
+            LeftForeArm = Bone_lowerarm_l\n LeftHand = Bone_hand_l\n RightArm = Bone_upperarm_r\n\
+            RightForeArm = Bone_lowerarm_r\n RightHand = Bone_hand_r\n";
+        let parsed = JointMap::parse(map).unwrap();
+        let c = to_canonical(&load_rig(&text, Some(parsed.clone())).unwrap()).unwrap();
+        let thorax = c.frame(0)[8];
+        assert!(dist(thorax, [0.0, 1.40, 0.0]) < 1e-4, "{thorax:?}");
+        // The map wins over a built-in table (its thorax is the clavicles' midpoint).
+        let m = load_rig(
+            &rig_bvh(&UNREAL),
+            Some(JointMap::parse(&map.replace("Bone_", "")).unwrap()),
+        )
+        .unwrap();
+        assert!(dist(to_canonical(&m).unwrap().frame(0)[8], [0.0, 1.40, 0.0]) < 1e-4);
+        // A map naming a joint the file lacks says which.
+        let e = to_canonical(&load_rig(&rig_bvh(&UNREAL), Some(parsed)).unwrap()).unwrap_err();
+        assert!(e.to_string().contains("\"Bone_pelvis\""), "{e}");
+    }
+
+    #[test]
+    fn joint_map_errors_name_the_line() {
+        let full: String = JOINTS.iter().map(|j| format!("{j} = src_{j}\n")).collect();
+        assert_eq!(JointMap::parse(&full).unwrap().sources.len(), 17);
+        let cases = [
+            (
+                full.replace("Hips = src_Hips", "Pelvis = src_Hips"),
+                "line 1: \"Pelvis\" is not",
+            ),
+            (
+                full.replace("Hips = src_Hips", "Hips src_Hips"),
+                "line 1: expected",
+            ),
+            (
+                full.replace("= src_Head", "= a + b + c"),
+                "line 11: Head: expected",
+            ),
+            (
+                full.replace("= src_Head", "= a +"),
+                "line 11: Head: expected",
+            ),
+            (
+                format!("{full}Head = again\n"),
+                "line 18: Head is given twice",
+            ),
+            (
+                full.replace("Neck = src_Neck\n", ""),
+                "no source joint for Neck",
+            ),
+        ];
+        for (text, want) in cases {
+            let e = JointMap::parse(&text).unwrap_err();
+            assert!(
+                e.starts_with(want) || e.contains(want),
+                "{e} (wanted {want})"
+            );
+        }
+    }
+
     #[test]
     fn unknown_skeleton_is_an_error() {
         let m = Motion {
@@ -356,6 +733,7 @@ mod tests {
             rotations: None,
             root_translation: None,
             bvh: None,
+            joint_map: None,
         };
         assert_eq!(
             to_canonical(&m).unwrap_err().kind,

@@ -388,6 +388,7 @@ pub fn load(path: &Path, text: &str, opts: &LoadOptions) -> Result<Motion, Inges
         rotations: Some(rotations),
         root_translation: Some(root_translation),
         bvh: None,
+        joint_map: None,
     })
 }
 

@@ -305,6 +305,7 @@ pub fn from_values(
         rotations: Some(rotations),
         root_translation: Some(root_translation),
         bvh: None,
+        joint_map: None,
     })
 }
 
@@ -438,6 +439,7 @@ mod tests {
         let opts = LoadOptions {
             fps: None,
             skeleton_override: Some(skel),
+            joint_map: None,
         };
         let e = load_bytes(Path::new("x.txt"), b"0,0,0,0,0,0,0,0,0\n", &opts).unwrap_err();
         assert_eq!((e.kind, e.line), (IngestErrorKind::BadParents, Some(2)));

@@ -100,6 +100,7 @@ mod tests {
             rotations: None,
             root_translation: Some(vec![[0.0, 1.0, 0.0]; frames]),
             bvh: None,
+            joint_map: None,
         }
     }
 

@@ -5,6 +5,7 @@
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 pub mod bvh;
 pub mod canonical;
@@ -15,7 +16,7 @@ pub mod resample;
 pub mod scan;
 pub mod skeleton;
 
-pub use canonical::{family_of, to_canonical};
+pub use canonical::{family_of, to_canonical, JointMap};
 pub use scan::{scan, scan_with_progress, Scan};
 
 /// A skeleton: joint names, parent indices and rest offsets (metres, parent frame).
@@ -57,6 +58,10 @@ pub enum Family {
     H36mExpmap32,
     /// Already in the canonical 17-joint layout.
     Canonical,
+    /// MotionBuilder / HumanIK joint names (LAFAN1, Mixamo, Rokoko, ...).
+    HumanIk,
+    /// Unreal Engine mannequin joint names (pelvis, thigh_l, calf_l, ...).
+    UnrealMannequin,
     /// Not a recognized skeleton (loads fine, but has no canonical mapping).
     Unknown,
 }
@@ -82,6 +87,9 @@ pub struct Motion {
     /// For BVH sources: each joint's channel list and the file's unit, so the motion can
     /// be written back as BVH with the source's channel order.
     pub bvh: Option<BvhLayout>,
+    /// The user's mapping onto the canonical joints (`--joint-map`), which takes the place
+    /// of the family's built-in table.
+    pub joint_map: Option<Arc<canonical::JointMap>>,
 }
 
 /// Channel codes of a BVH joint, in file order.
@@ -191,6 +199,8 @@ pub struct LoadOptions {
     pub fps: Option<f32>,
     /// Exp-map skeleton file to use instead of searching for `skeleton_*.txt`.
     pub skeleton_override: Option<PathBuf>,
+    /// Map every motion onto the canonical joints with this instead of a built-in table.
+    pub joint_map: Option<Arc<canonical::JointMap>>,
 }
 
 /// What a file holds, judged by content.
@@ -305,8 +315,9 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
         Detected::Bvh => bvh::parse(path, &String::from_utf8_lossy(bytes))?,
         // DeepMimic resamples internally (its frame durations vary).
         Detected::DeepMimic => {
-            let m = deepmimic::load(path, &String::from_utf8_lossy(bytes), opts)?;
+            let mut m = deepmimic::load(path, &String::from_utf8_lossy(bytes), opts)?;
             check_finite(path, &m)?;
+            m.joint_map = opts.joint_map.clone();
             return Ok(m);
         }
         Detected::Expmap { .. } => expmap::load(path, &String::from_utf8_lossy(bytes), opts)?,
@@ -319,11 +330,12 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
             ))
         }
     };
-    let motion = match opts.fps {
+    let mut motion = match opts.fps {
         Some(fps) => resample::resample(&motion, fps),
         None => motion,
     };
     check_finite(path, &motion)?;
+    motion.joint_map = opts.joint_map.clone();
     Ok(motion)
 }
 

@@ -88,6 +88,7 @@ pub fn resample_timed(m: &Motion, src_times: &[f64], fps: f32) -> Motion {
         rotations,
         root_translation: root,
         bvh: m.bvh.clone(),
+        joint_map: m.joint_map.clone(),
     }
 }
 
@@ -120,6 +121,7 @@ mod tests {
             rotations: None,
             root_translation: None,
             bvh: None,
+            joint_map: None,
         }
     }
 

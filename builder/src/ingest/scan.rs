@@ -198,6 +198,7 @@ mod tests {
             &LoadOptions {
                 fps: Some(30.0),
                 skeleton_override: None,
+                joint_map: None,
             },
         );
         assert_eq!(s.motions.len(), 5 + 15);

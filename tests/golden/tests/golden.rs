@@ -25,7 +25,7 @@ fn fresh_blob() -> Vec<u8> {
     let mograph::cli::Command::Build(args) = cli.command else {
         unreachable!("BUILD is a build command")
     };
-    let mut options = args.options();
+    let mut options = args.options().expect("the golden build options");
     let net = std::fs::read(args.transition_net.as_ref().unwrap()).expect("the bundled network");
     options.transition = pipeline::NetSource::Section(net);
     pipeline::build(&args.inputs, &options).expect("build").blob

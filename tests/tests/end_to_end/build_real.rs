@@ -109,7 +109,7 @@ fn pose_files_are_read_onto_the_blobs_floor() {
         let blob = Blob::open(&bytes).unwrap();
         let expected = (!keep_heights).then_some(ANKLE_FLOOR_HEIGHT);
         assert_eq!(blob.floor_height(), expected);
-        let read = mograph::query::load_canonical(&file, &blob).unwrap();
+        let read = mograph::query::load_canonical(&file, &blob, None).unwrap();
         let j = blob.joints();
         let step = blob.header().pose_scale;
         let mut pose = [[0.0f32; 3]; 17];
