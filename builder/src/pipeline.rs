@@ -104,6 +104,8 @@ pub struct LoadedDatabase {
     /// The height every take's standing ankles were moved to
     /// ([`ingest::floor::ANKLE_FLOOR_HEIGHT`]); `None` with `keep_heights`.
     pub floor_height: Option<f32>,
+    /// Which tables mapped the takes onto the canonical joints, with how many takes each.
+    pub mappings: Vec<(&'static str, usize)>,
 }
 
 impl LoadedDatabase {
@@ -135,6 +137,7 @@ impl LoadedDatabase {
                 .map(|r| crate::rotations::subset(r, &lens, &keep)),
             rotations_note: self.rotations_note.clone(),
             floor_height: self.floor_height,
+            mappings: self.mappings.clone(),
         }
     }
 
@@ -226,6 +229,7 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
     let mut bad = scan.errors;
     let mut motions = Vec::with_capacity(scan.motions.len());
     let mut sources = Vec::with_capacity(scan.motions.len());
+    let mut mappings: Vec<(&'static str, usize)> = Vec::new();
     for mut m in scan.motions {
         let c = if opts.keep_heights {
             canonical::to_canonical(&m)
@@ -234,6 +238,11 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
         };
         match c {
             Ok(c) => {
+                let name = canonical::mapping_name(&m).unwrap_or("?");
+                match mappings.iter_mut().find(|(n, _)| *n == name) {
+                    Some((_, count)) => *count += 1,
+                    None => mappings.push((name, 1)),
+                }
                 motions.push(c);
                 sources.push(m);
             }
@@ -316,6 +325,7 @@ pub fn load(inputs: &[PathBuf], opts: &BuildOptions) -> anyhow::Result<LoadedDat
         rotations,
         rotations_note,
         floor_height: (!opts.keep_heights).then_some(ingest::floor::ANKLE_FLOOR_HEIGHT),
+        mappings,
     })
 }
 

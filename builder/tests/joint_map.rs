@@ -111,11 +111,23 @@ fn a_rig_no_table_knows_builds_with_a_joint_map() {
         "{err}"
     );
 
-    ok(&[
-        &["build", &s(&rig), "--joint-map", &s(&map), "--out", &s(&g)][..],
+    let (rig_s, map_s, g_s) = (s(&rig), s(&map), s(&g));
+    let build = [
+        &["build", &rig_s, "--joint-map", &map_s, "--out", &g_s][..],
         &flags,
     ]
-    .concat());
+    .concat();
+    let out = mograph(&build);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        said.contains("canonical joints from: the --joint-map file (2 takes)"),
+        "the build says which table it used: {said}"
+    );
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/cmu");
     let originals: Vec<String> = TAKES.iter().map(|t| s(&data.join(t))).collect();
     let orig_args: Vec<&str> = originals.iter().map(String::as_str).collect();

@@ -200,6 +200,12 @@ pub fn print_report(r: &pipeline::BuildReport) {
         r.db.skipped.len(),
         r.db.bad.len()
     );
+    let mapped: Vec<String> =
+        r.db.mappings
+            .iter()
+            .map(|(name, n)| format!("{name} ({n} take{})", if *n == 1 { "" } else { "s" }))
+            .collect();
+    println!("canonical joints from: {}", mapped.join(", "));
     match (&r.db.rotations, &r.db.rotations_note) {
         (Some(rot), _) => println!(
             "rotations: {} source joints, 6 bytes per joint per frame, {} rest-offset set{}",

@@ -372,6 +372,26 @@ pub fn canonical_sources(m: &Motion) -> Option<Vec<(usize, usize)>> {
     resolve(&m.skeleton, family)
 }
 
+/// Which table maps `m` onto the canonical joints, in words (for the build's summary), or
+/// `None` when none does.
+pub fn mapping_name(m: &Motion) -> Option<&'static str> {
+    if m.joint_map.is_some() {
+        return canonical_sources(m).map(|_| "the --joint-map file");
+    }
+    Some(match family_of(&m.skeleton, Some(m.family))? {
+        Family::CmuBvhMax => "CMU BVH (3dsMax names)",
+        Family::CmuBvhMb => "CMU BVH (MotionBuilder names)",
+        Family::BandaiNamco => "Bandai Namco",
+        Family::DeepMimic => "DeepMimic humanoid",
+        Family::CmuExpmap38 => "CMU exp-map (38 joints)",
+        Family::H36mExpmap32 => "Human3.6M exp-map (32 joints)",
+        Family::Canonical => "already canonical",
+        Family::HumanIk => "HumanIK names (LAFAN1, Mixamo, ...)",
+        Family::UnrealMannequin => "Unreal mannequin names",
+        Family::Unknown => return None,
+    })
+}
+
 /// Why `m` has no canonical mapping: its joints, and what to do about it.
 fn unmapped(m: &Motion) -> IngestError {
     const SHOWN: usize = 40;
@@ -638,6 +658,7 @@ mod tests {
             family_of(&m.skeleton, Some(m.family)),
             Some(Family::UnrealMannequin)
         );
+        assert_eq!(mapping_name(&m), Some("Unreal mannequin names"));
         check_standing_rig(&to_canonical(&m).unwrap());
     }
 
