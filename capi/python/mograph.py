@@ -517,16 +517,16 @@ class Graph:
 
     def __init__(self, blob):
         lib = _lib()
-        blob = bytes(blob)
-        self._blob_len = len(blob)
-        self._bytes = _aligned_bytes(len(blob))
-        ctypes.memmove(self._bytes, blob, len(blob))
+        # One copy, into memory this object owns (the runtime reads a blob at any address).
+        view = memoryview(blob).cast("B")
+        self._blob_len = view.nbytes
+        self._bytes = (ctypes.c_ubyte * view.nbytes).from_buffer_copy(view)
         size = lib.mograph_blob_size()
         self._handle_memory = _aligned_bytes(max(size, 2048))
         handle = c_void_p()
         _check(
             lib.mograph_blob_open(
-                self._bytes, len(blob), self._handle_memory, ctypes.sizeof(self._handle_memory), byref(handle)
+                self._bytes, self._blob_len, self._handle_memory, ctypes.sizeof(self._handle_memory), byref(handle)
             ),
             "mograph_blob_open",
         )
