@@ -311,16 +311,13 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
             "empty file".into(),
         ));
     }
-    let motion = match detect(path, bytes) {
-        Detected::Bvh => bvh::parse(path, &String::from_utf8_lossy(bytes))?,
+    let text = || String::from_utf8_lossy(bytes);
+    // (motion, whether it is at `opts.fps` already).
+    let (motion, resampled) = match detect(path, bytes) {
+        Detected::Bvh => (bvh::parse(path, &text())?, false),
         // DeepMimic resamples internally (its frame durations vary).
-        Detected::DeepMimic => {
-            let mut m = deepmimic::load(path, &String::from_utf8_lossy(bytes), opts)?;
-            check_finite(path, &m)?;
-            m.joint_map = opts.joint_map.clone();
-            return Ok(m);
-        }
-        Detected::Expmap { .. } => expmap::load(path, &String::from_utf8_lossy(bytes), opts)?,
+        Detected::DeepMimic => (deepmimic::load(path, &text(), opts)?, true),
+        Detected::Expmap { .. } => (expmap::load(path, &text(), opts)?, false),
         Detected::NotMotion(why) => {
             return Err(IngestError::new(
                 path,
@@ -331,8 +328,8 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
         }
     };
     let mut motion = match opts.fps {
-        Some(fps) => resample::resample(&motion, fps),
-        None => motion,
+        Some(fps) if !resampled => resample::resample(&motion, fps),
+        _ => motion,
     };
     check_finite(path, &motion)?;
     motion.joint_map = opts.joint_map.clone();
@@ -356,8 +353,8 @@ fn check_finite(path: &Path, m: &Motion) -> Result<(), IngestError> {
             None,
             IngestErrorKind::NonFinite,
             match joint.filter(|_| per_frame == joints) {
-                Some(j) => format!("frame {frame}, joint {j}: {what} too large to represent"),
-                None => format!("frame {frame}: {what} too large to represent"),
+                Some(j) => format!("frame {frame}, joint {j}: {what} not finite (too large?)"),
+                None => format!("frame {frame}: {what} not finite (too large?)"),
             },
         )
     };
