@@ -291,12 +291,15 @@ pub fn parse(path: &Path, text: &str) -> Result<Motion, IngestError> {
     let (ft_tok, ft_line) = header_value("Frame Time")?;
     let frame_time =
         parse_finite(ft_tok).map_err(|(kind, m)| IngestError::new(path, Some(ft_line), kind, m))?;
-    if frame_time <= 0.0 {
+    if frame_time <= 0.0 || frame_time > super::resample::MAX_FRAME_SECONDS {
         return Err(IngestError::new(
             path,
             Some(ft_line),
             IngestErrorKind::FrameTime,
-            format!("frame time {frame_time} is not positive"),
+            format!(
+                "frame time {frame_time} s is not in (0, {}] s",
+                super::resample::MAX_FRAME_SECONDS
+            ),
         ));
     }
     if claimed == 0 {
@@ -634,7 +637,9 @@ pub(crate) mod tests {
 
     #[test]
     fn frame_time() {
-        for bad in ["0", "-0.0083", "0.0"] {
+        // Over a second a frame is not motion capture (and resampling it would multiply
+        // the frames: a fuzzed DeepMimic duration of 3.3e6 s asked for gigabytes).
+        for bad in ["0", "-0.0083", "0.0", "2.5"] {
             let e = err(&bvh("1", bad, &[ROW]));
             assert_eq!(
                 (e.kind, e.line),

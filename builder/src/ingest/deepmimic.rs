@@ -15,7 +15,7 @@
 //!   pose parameters are resampled (lerp root, slerp quaternions, lerp hinge angles) to a
 //!   uniform rate *before* FK, so bone lengths stay exact.
 
-use super::resample::{locate, output_times};
+use super::resample::{check_length, locate, output_times, MAX_FRAME_SECONDS};
 use super::skeleton::{
     axis_angle, check_parents, fk_frame, mat_to_quat, quat_to_mat, slerp, Mat3, IDENTITY,
 };
@@ -276,12 +276,16 @@ pub fn load(path: &Path, text: &str, opts: &LoadOptions) -> Result<Motion, Inges
             ));
         }
         let last = i + 1 == clip.frames.len();
-        if f[0] < 0.0 || (f[0] == 0.0 && !last) {
+        if f[0] < 0.0 || (f[0] == 0.0 && !last) || f[0] > MAX_FRAME_SECONDS {
             return Err(IngestError::new(
                 path,
                 line(i),
                 IngestErrorKind::FrameTime,
-                format!("frame {i} duration {} (only the last frame may be 0)", f[0]),
+                format!(
+                    "frame {i} duration {} s (in (0, {MAX_FRAME_SECONDS}] s; only the last \
+                     frame may be 0)",
+                    f[0]
+                ),
             ));
         }
     }
@@ -329,6 +333,7 @@ pub fn load(path: &Path, text: &str, opts: &LoadOptions) -> Result<Motion, Inges
             })?
         }
     };
+    check_length(path, times[times.len() - 1], fps)?;
     let out_times = output_times(times[times.len() - 1], fps);
 
     let nj = skeleton.len();
@@ -486,6 +491,11 @@ mod tests {
         assert_eq!((e.kind, e.line), (IngestErrorKind::ChannelCount, Some(6)));
         let negative = lines[5].replacen("0.0333320000", "-0.0333320000", 1);
         let e = load_bytes(&p, edit(6, &negative).as_bytes(), &opts).unwrap_err();
+        assert_eq!((e.kind, e.line), (IngestErrorKind::FrameTime, Some(6)));
+        // A corrupt duration (found by fuzzing): 3.3e6 s resampled to 30 fps asked for
+        // gigabytes and aborted; now the line is named.
+        let long = lines[5].replacen("0.0333320000", "3320000", 1);
+        let e = load_bytes(&p, edit(6, &long).as_bytes(), &opts).unwrap_err();
         assert_eq!((e.kind, e.line), (IngestErrorKind::FrameTime, Some(6)));
         let nan = lines[5].replacen("0.0415400000", "NaN", 1);
         let e = load_bytes(&p, edit(6, &nan).as_bytes(), &opts).unwrap_err();

@@ -328,7 +328,11 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
         }
     };
     let mut motion = match opts.fps {
-        Some(fps) if !resampled => resample::resample(&motion, fps),
+        Some(fps) if !resampled => {
+            let seconds = motion.frames() as f64 / motion.fps as f64;
+            resample::check_length(path, seconds, fps as f64)?;
+            resample::resample(&motion, fps)
+        }
         _ => motion,
     };
     check_finite(path, &motion)?;

@@ -5,7 +5,8 @@
 //! frames (chord vs arc); at mocap rates that is well under a millimetre.
 
 use super::skeleton::slerp;
-use super::Motion;
+use super::{IngestError, IngestErrorKind, Motion};
+use std::path::Path;
 
 /// Where output time `t` falls between source frames: `(i, alpha)` meaning
 /// `(1 - alpha) * frame[i] + alpha * frame[i + 1]` (with `i + 1` clamped to the last frame).
@@ -25,6 +26,31 @@ pub fn locate(src_times: &[f64], t: f64, cursor: &mut usize) -> (usize, f32) {
         0.0
     };
     (i, alpha as f32)
+}
+
+/// The longest frame the readers accept (s): slower than one frame a second is not motion
+/// capture, and resampling such a file to a usual rate would multiply its frames.
+pub const MAX_FRAME_SECONDS: f64 = 1.0;
+/// The most frames one take may have once resampled (over 18 hours at 30 fps): a bound on
+/// the memory a file can make the builder ask for.
+pub const MAX_TAKE_FRAMES: f64 = 2_000_000.0;
+
+/// Refuses a resampling to `fps` of a take lasting `seconds` that would give more than
+/// [`MAX_TAKE_FRAMES`] frames.
+pub fn check_length(path: &Path, seconds: f64, fps: f64) -> Result<(), IngestError> {
+    let frames = seconds * fps;
+    if frames.is_finite() && frames <= MAX_TAKE_FRAMES {
+        return Ok(());
+    }
+    Err(IngestError::new(
+        path,
+        None,
+        IngestErrorKind::FrameTime,
+        format!(
+            "{seconds:.0} s at {fps} fps would be {frames:.0} frames, more than a take may have \
+             ({MAX_TAKE_FRAMES})"
+        ),
+    ))
 }
 
 /// Output frame times for a clip spanning `[0, duration]` at `fps` (the end is included
@@ -106,6 +132,16 @@ mod tests {
     use super::*;
     use crate::ingest::{Family, Skeleton};
     use std::path::PathBuf;
+
+    #[test]
+    fn a_take_too_long_once_resampled_is_refused() {
+        let p = Path::new("long.bvh");
+        assert!(check_length(p, 60.0, 30.0).is_ok());
+        let e = check_length(p, 1e6, 30.0).unwrap_err();
+        assert_eq!(e.kind, IngestErrorKind::FrameTime);
+        assert!(e.to_string().contains("30000000 frames"), "{e}");
+        assert!(check_length(p, f64::INFINITY, 30.0).is_err());
+    }
 
     fn line_motion(frames: usize, fps: f32) -> Motion {
         Motion {
