@@ -115,6 +115,31 @@ fn build_bad_inputs() {
 }
 
 #[test]
+fn joint_map_bad_inputs() {
+    let f = Files::new();
+    for input in [
+        "missing.bvh",
+        "a_dir",
+        "notes.txt",
+        "graph.mgb",
+        "empty.mgb",
+    ] {
+        fails_cleanly(&["joint-map", &f.p(input)]);
+    }
+    // A draft into a path whose parent is a file.
+    fails_cleanly(&[
+        "joint-map",
+        &f.p("take.bvh"),
+        "--out",
+        &f.p("notes.txt/rig.map"),
+    ]);
+    // A map file that is not one, and one that is missing.
+    for map in ["notes.txt", "missing.map", "a_dir"] {
+        fails_cleanly(&["build", &f.p("take.bvh"), "--joint-map", &f.p(map)]);
+    }
+}
+
+#[test]
 fn queries_with_bad_graphs_and_poses() {
     let f = Files::new();
     let pose = f.at("take.bvh", 10);

@@ -1,7 +1,7 @@
 //! `--joint-map`: a rig no built-in table knows (the bundled CMU takes with every joint
 //! renamed) is refused with its joint names and a pointer to the flag, and builds with a
-//! map file into the same poses as the original takes; queries read its files with the
-//! same map.
+//! map file into the same poses as the original takes; `mograph joint-map` drafts a map
+//! that builds; queries read the rig's files with the same map.
 
 use mograph_runtime::Blob;
 use std::path::{Path, PathBuf};
@@ -141,6 +141,27 @@ fn a_rig_no_table_knows_builds_with_a_joint_map() {
         rig_poses, orig_poses,
         "the map gives the built-in table's poses"
     );
+
+    // `mograph joint-map` drafts a map from the names; this rig's draft is complete and
+    // builds (it picks CMU's lower back and lower neck where the table above does not).
+    let draft = dir.path().join("draft.map");
+    let said = ok(&["joint-map", &s(&rig.join("02_01.bvh")), "--out", &s(&draft)]);
+    assert!(said.contains("17 of 17 canonical joints guessed"), "{said}");
+    let text = std::fs::read_to_string(&draft).unwrap();
+    assert!(text.contains("LeftLeg = Bone_LeftLeg\n"), "{text}");
+    let drafted = dir.path().join("drafted.mgb");
+    ok(&[
+        &[
+            "build",
+            &rig_s,
+            "--joint-map",
+            &s(&draft),
+            "--out",
+            &s(&drafted),
+        ][..],
+        &flags,
+    ]
+    .concat());
 
     // Queries read the rig's files with the same map, and say what is missing without it.
     let from = format!("{}@10", s(&rig.join("02_01.bvh")));

@@ -6,6 +6,7 @@ pub mod complete;
 pub mod demo;
 pub mod eval;
 pub mod inspect;
+pub mod joint_map;
 pub mod predict;
 pub mod render;
 pub mod search;
@@ -124,6 +125,8 @@ pub enum Command {
     Build(build::BuildArgs),
     /// Print what a graph blob holds.
     Inspect(inspect::InspectArgs),
+    /// Draft a --joint-map file for a rig no built-in table knows.
+    JointMap(joint_map::JointMapArgs),
     /// Find the database frames most like a pose.
     Search(search::SearchArgs),
     /// Motions from a start pose to an end pose in a given time.
@@ -145,6 +148,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Build(a) => build::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::JointMap(a) => joint_map::run(a),
         Command::Search(a) => search::run(a),
         Command::Complete(a) => complete::run(a),
         Command::Predict(a) => predict::run(a),

@@ -87,14 +87,25 @@ fn parse_hierarchy(path: &Path, t: &mut Tokens) -> Result<Vec<Joint>, IngestErro
                 if (tok == "ROOT") != stack.is_empty() {
                     return Err(syntax(path, line, format!("unexpected {tok}")));
                 }
-                let (name, _) = t.next(path, "a joint name")?;
+                let (first, name_line) = t.next(path, "a joint name")?;
+                // 3ds Max Biped names have spaces (`Bip01 L Thigh`): a name runs to the
+                // brace or the end of its line.
+                let mut name = first.to_string();
+                while let Some(&(tok, l)) = t.toks.get(t.pos) {
+                    if l != name_line || tok == "{" {
+                        break;
+                    }
+                    name.push(' ');
+                    name.push_str(tok);
+                    t.pos += 1;
+                }
                 let parent = stack.last().copied().flatten();
                 if !stack.is_empty() && parent.is_none() {
                     return Err(syntax(path, line, "JOINT inside an End Site".into()));
                 }
                 expect_brace(path, t)?;
                 joints.push(Joint {
-                    name: name.to_string(),
+                    name,
                     parent,
                     offset: [0.0; 3],
                     channels: Vec::new(),

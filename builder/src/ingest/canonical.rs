@@ -227,7 +227,7 @@ fn table(family: Family) -> Option<[Src; 17]> {
 }
 
 /// A joint name without a namespace or path prefix (`mixamorig:Hips`, `Armature|Hips`).
-fn bare(name: &str) -> &str {
+pub(crate) fn bare(name: &str) -> &str {
     name.rsplit([':', '|']).next().unwrap_or(name)
 }
 
@@ -279,6 +279,11 @@ impl JointMap {
             let mut parts = src.split('+').map(str::trim);
             let a = parts.next().unwrap_or("");
             let b = parts.next();
+            if a == "?" || b == Some("?") {
+                return Err(at(format!(
+                    "{canon}: name the source joint (the draft had no guess for it)"
+                )));
+            }
             if a.is_empty() || b == Some("") || parts.next().is_some() {
                 return Err(at(format!(
                     "{canon}: expected one source joint or two joined by `+`, got {:?}",
@@ -408,9 +413,10 @@ fn unmapped(m: &Motion) -> IngestError {
     let why = match m.joint_map.as_ref().map(|map| map.resolve(&m.skeleton)) {
         Some(Err(missing)) => format!("the joint map names {missing:?}, which this skeleton lacks"),
         _ => format!(
-            "no built-in table knows this {}-joint skeleton; pass --joint-map FILE (README, \
-             \"Your own rig\")",
-            m.skeleton.len()
+            "no built-in table knows this {}-joint skeleton; pass --joint-map FILE (`mograph \
+             joint-map {}` drafts one; README, \"Your own rig\")",
+            m.skeleton.len(),
+            m.source.display()
         ),
     };
     IngestError::new(
@@ -468,7 +474,7 @@ pub fn to_canonical(m: &Motion) -> Result<Motion, IngestError> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::ingest::{load_file, test_data, LoadOptions};
 
@@ -532,7 +538,7 @@ mod tests {
 
     /// A standing rig in BVH (centimetres, facing +z, zero rotations, two frames) with
     /// `names` for the joints of [`RIG`].
-    fn rig_bvh(names: &[&str]) -> String {
+    pub(crate) fn rig_bvh(names: &[&str]) -> String {
         let mut out = String::from("HIERARCHY\n");
         let mut depth = Vec::new();
         for (j, (_, parent, off)) in RIG.iter().enumerate() {
@@ -564,7 +570,7 @@ mod tests {
     }
 
     /// (HumanIK name, parent, offset in cm): a LAFAN1-like rig. Left is +x (facing +z).
-    const RIG: [(&str, Option<usize>, [f32; 3]); 22] = [
+    pub(crate) const RIG: [(&str, Option<usize>, [f32; 3]); 22] = [
         ("Hips", None, [0.0, 0.0, 0.0]),
         ("LeftUpLeg", Some(0), [9.0, -5.0, 0.0]),
         ("LeftLeg", Some(1), [0.0, -42.0, 0.0]),
@@ -590,7 +596,7 @@ mod tests {
     ];
 
     /// The same rig under Unreal mannequin names (UE4).
-    const UNREAL: [&str; 22] = [
+    pub(crate) const UNREAL: [&str; 22] = [
         "pelvis",
         "thigh_l",
         "calf_l",
@@ -615,7 +621,10 @@ mod tests {
         "hand_r",
     ];
 
-    fn load_rig(text: &str, map: Option<JointMap>) -> Result<Motion, crate::ingest::IngestError> {
+    pub(crate) fn load_rig(
+        text: &str,
+        map: Option<JointMap>,
+    ) -> Result<Motion, crate::ingest::IngestError> {
         let opts = LoadOptions {
             joint_map: map.map(std::sync::Arc::new),
             ..Default::default()
@@ -624,7 +633,7 @@ mod tests {
     }
 
     /// The canonical pose of the standing rig: every joint where its source joint stands.
-    fn check_standing_rig(c: &Motion) {
+    pub(crate) fn check_standing_rig(c: &Motion) {
         let f = c.frame(0);
         let at = |j: &str| f[JOINTS.iter().position(|n| *n == j).unwrap()];
         let close = |a: [f32; 3], b: [f32; 3]| dist(a, b) < 1e-4;
@@ -728,6 +737,10 @@ mod tests {
             (
                 full.replace("Neck = src_Neck\n", ""),
                 "no source joint for Neck",
+            ),
+            (
+                full.replace("= src_Neck", "= ?"),
+                "line 10: Neck: name the source joint",
             ),
         ];
         for (text, want) in cases {

@@ -12,6 +12,7 @@ pub mod canonical;
 pub mod deepmimic;
 pub mod expmap;
 pub mod floor;
+pub mod guess;
 pub mod resample;
 pub mod scan;
 pub mod skeleton;
