@@ -37,6 +37,10 @@ pub struct BenchArgs {
     /// Resample to this rate.
     #[arg(long)]
     pub fps: Option<f32>,
+    /// Map the takes onto the canonical joints with this file, for a rig no built-in
+    /// table knows (README, "Your own rig").
+    #[arg(long, value_name = "FILE")]
+    pub joint_map: Option<PathBuf>,
     /// Fractions of the training takes to build graphs from.
     #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1")]
     pub fractions: Vec<f32>,
@@ -230,6 +234,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         &a.inputs,
         &BuildOptions {
             fps: a.fps,
+            joint_map: crate::query::read_joint_map(a.joint_map.as_deref())?,
             ..Default::default()
         },
     )?;
