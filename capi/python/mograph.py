@@ -485,6 +485,8 @@ def _floats(values, what):
     ``(None, 0)`` for ``None``. Float32 buffers are copied in one go."""
     if values is None:
         return None, 0
+    if isinstance(values, (str, bytes, bytearray)):
+        raise TypeError("%s: expected numbers (x, y, z per joint), got %s" % (what, type(values).__name__))
     try:
         view = memoryview(values)
     except TypeError:

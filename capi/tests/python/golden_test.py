@@ -198,11 +198,12 @@ def run_completion(t, g):
     nan = list(start)
     nan[4] = float("nan")
     check(throws(lambda: g.complete(nan, end, frames, k, o)) == Status.BAD_POSE, name + ": NaN pose")
-    try:
-        g.complete(["x"] * len(start), end, frames, k, o)
-        check(False, name + ": a pose of strings")
-    except TypeError:
-        pass
+    for not_numbers in (["x"] * len(start), bytes(len(start))):
+        try:
+            g.complete(not_numbers, end, frames, k, o)
+            check(False, name + ": a pose of strings or bytes")
+        except TypeError:
+            pass
 
     paths = g.complete(start, end, frames, k, o)
     print(
