@@ -1,4 +1,4 @@
-//! Host harness: builds the firmware-sized blob (`mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn`) and the
+//! Host harness: builds the firmware-sized blob (`mograph build data/cmu data/cmu-expmap --clusters 40 --transition-net data/nets/cmu-120fps.mgtn`) and the
 //! Cortex-M4F firmware (`scripts/firmware`), runs it under
 //! `qemu-system-arm -machine mps2-an386 -cpu cortex-m4`, and checks what it printed against
 //! the native runtime on the same blob, its RAM and flash against the budget, and that a
@@ -50,7 +50,7 @@ fn from_env(p: std::ffi::OsString) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
 }
 
-/// The blob: `mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn` (the CLI's own code path).
+/// The blob: `mograph build data/cmu data/cmu-expmap --clusters 40 --transition-net data/nets/cmu-120fps.mgtn` (the CLI's own code path).
 fn blob_path() -> &'static PathBuf {
     static P: OnceLock<PathBuf> = OnceLock::new();
     P.get_or_init(|| {
@@ -58,13 +58,14 @@ fn blob_path() -> &'static PathBuf {
             return from_env(p);
         }
         let out = work().join("graph.mgb");
-        // From the repository root on `data`, as the command is given (sequence names
+        // From the repository root on `data/cmu` and `data/cmu-expmap`, as the command is given (sequence names
         // record the input path); every other path in this binary is absolute.
         std::env::set_current_dir(root()).unwrap();
         let cli = mograph::cli::Cli::parse_from([
             "mograph".into(),
             "build".into(),
-            "data".into(),
+            "data/cmu".into(),
+            "data/cmu-expmap".into(),
             "--clusters".into(),
             "40".into(),
             "--transition-net".into(),
@@ -73,7 +74,7 @@ fn blob_path() -> &'static PathBuf {
             out.clone().into_os_string(),
         ]);
         mograph::cli::run(cli)
-            .expect("mograph build data --clusters 40 --transition-net data/nets/cmu-120fps.mgtn");
+            .expect("mograph build data/cmu data/cmu-expmap --clusters 40 --transition-net data/nets/cmu-120fps.mgtn");
         out
     })
 }
