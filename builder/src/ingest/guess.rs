@@ -7,7 +7,28 @@
 use super::canonical::{bare, JOINTS};
 use super::Skeleton;
 
+/// The words of a name (split at anything not a letter or digit), in their own case.
+fn words(name: &str) -> impl Iterator<Item = &str> {
+    name.split(|c: char| !c.is_ascii_alphanumeric())
+        .filter(|w| !w.is_empty())
+}
+
+/// A side glued to the front of a camel-case word: `LThigh`, `RHipJoint` (not `LowerBack`,
+/// not an all-capitals `ROOT`).
+fn glued_side(word: &str) -> Option<bool> {
+    let side = match word.as_bytes().first()? {
+        b'L' => true,
+        b'R' => false,
+        _ => return None,
+    };
+    let rest = &word[1..];
+    (rest.starts_with(|c: char| c.is_ascii_uppercase())
+        && rest.contains(|c: char| c.is_ascii_lowercase()))
+    .then_some(side)
+}
+
 /// Which side a joint name marks: `Some(true)` left, `Some(false)` right, `None` neither.
+/// `LeftArm`, `L_Thigh`, `thigh_l`, `Bip01 L Calf`, `thigh.L`, `LThigh`, `Bone_LThigh`.
 fn side(name: &str) -> Option<bool> {
     let lower = name.to_ascii_lowercase();
     if lower.contains("left") {
@@ -16,50 +37,25 @@ fn side(name: &str) -> Option<bool> {
     if lower.contains("right") {
         return Some(false);
     }
-    // A lone `l` / `r` word: `L_Thigh`, `thigh_l`, `Bip01 L Calf`, `thigh.L`, `LThigh`.
-    let words: Vec<&str> = name.split(|c: char| !c.is_ascii_alphanumeric()).collect();
-    for w in &words {
-        match *w {
-            "l" | "L" => return Some(true),
-            "r" | "R" => return Some(false),
-            _ => {}
-        }
-    }
-    let camel = |c: char| {
-        name.strip_prefix(c)
-            .and_then(|rest| rest.chars().next())
-            .is_some_and(|n| n.is_ascii_uppercase())
-    };
-    if camel('L') {
-        return Some(true);
-    }
-    if camel('R') {
-        return Some(false);
-    }
-    None
+    words(name).find_map(|w| match w {
+        "l" | "L" => Some(true),
+        "r" | "R" => Some(false),
+        _ => glued_side(w),
+    })
 }
 
-/// The name in lower case with the side marker and non-letters taken out.
+/// The name in lower case with its side marker and everything not a letter or digit taken
+/// out: `Bone_LThigh` → `bonethigh`, `LeftUpLeg` → `upleg`.
 fn stem(name: &str) -> String {
-    let lower = name.to_ascii_lowercase();
-    let no_side = lower.replace("left", "").replace("right", "");
-    let mut words: Vec<String> = no_side
-        .split(|c: char| !c.is_ascii_alphanumeric())
-        .filter(|w| !w.is_empty() && *w != "l" && *w != "r")
-        .map(str::to_string)
-        .collect();
-    // `LThigh` / `RThigh`: a leading side letter glued to a capitalized word.
-    if side(name).is_some() && !lower.contains("left") && !lower.contains("right") {
-        if let Some(first) = words.first_mut() {
-            let orig = name.trim_start_matches(|c: char| !c.is_ascii_alphanumeric());
-            if orig.starts_with(['L', 'R'])
-                && orig[1..].starts_with(|c: char| c.is_ascii_uppercase())
-            {
-                first.remove(0);
-            }
-        }
-    }
-    words.concat()
+    words(name)
+        .filter(|w| !matches!(*w, "l" | "L" | "r" | "R"))
+        .map(|w| {
+            let w = if glued_side(w).is_some() { &w[1..] } else { w };
+            w.to_ascii_lowercase()
+                .replace("left", "")
+                .replace("right", "")
+        })
+        .collect()
 }
 
 /// How well a joint's stem names each canonical bone (higher is better, 0 not at all).
@@ -263,6 +259,8 @@ mod tests {
             "RHand",
         ];
         drafts_the_rig(&glued);
+        let prefixed: Vec<String> = glued.iter().map(|n| format!("Bone_{n}")).collect();
+        drafts_the_rig(&prefixed.iter().map(String::as_str).collect::<Vec<_>>());
         let dotted: Vec<String> = UNREAL
             .iter()
             .map(|n| n.replace("_l", ".L").replace("_r", ".R"))
