@@ -2,6 +2,115 @@
 //!
 //! The `#![no_std]`, allocation-free half of mograph: it borrows a `.mgb` blob written by the
 //! builder, validates it, and answers queries in memory the caller provides.
+//!
+//! Every query is a *job*: a plain struct of inputs and caller-owned outputs, with
+//! `validate()` and `run(&mut Arena)`. The arena is one `&mut [u8]` the caller owns; each
+//! job says how many bytes it needs (`arena_bytes`) before it runs, and a smaller arena
+//! is an [`Error::ArenaTooSmall`], never a crash. Nothing is allocated, nothing panics.
+//!
+//! ## Quick start
+//!
+//! A 2-second completion between two poses, restored into frames, then 5 futures after
+//! the same start. The blob is the golden test graph (five CMU takes at 30 fps, built by
+//! `mograph build`); poses are global joint positions in metres, [`Blob::joints`] of them
+//! in the blob's canonical order (here database frames stand in for a character's).
+//!
+//! ```
+//! use mograph_runtime::blob::MAX_JOINTS;
+//! use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+//! use mograph_runtime::search::{
+//!     CompletionJob, CompletionOptions, PathPlan, PredictionJob, PredictionOptions,
+//! };
+//! use mograph_runtime::{Arena, Blob, Error};
+//!
+//! # fn main() -> Result<(), Error> {
+//! # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/golden/cmu30.mgb");
+//! let bytes: Vec<u8> = std::fs::read(path).expect("a blob"); // or flash, or include_bytes!
+//! let blob = Blob::open(&bytes)?; // checks every section once; borrows, never copies
+//! let j = blob.joints();
+//!
+//! let mut start = [[0.0f32; 3]; MAX_JOINTS];
+//! let mut end = [[0.0f32; 3]; MAX_JOINTS];
+//! blob.pose(100, &mut start).expect("frame 100");
+//! blob.pose(400, &mut end).expect("frame 400");
+//! let (start, end) = (&start[..j], &end[..j]);
+//!
+//! // One arena for every job, sized for the largest (here: the search).
+//! let options = CompletionOptions::default();
+//! let mut memory = vec![0u8; CompletionJob::arena_bytes(&blob, &options)];
+//!
+//! // Search: up to K = 3 different paths through the graph, best first.
+//! let frames = (2.0 * blob.fps()) as u32 + 1;
+//! let mut paths = [PathPlan::default(); 3];
+//! let found = CompletionJob {
+//!     blob: &blob,
+//!     start,
+//!     end,
+//!     frames,
+//!     options,
+//!     out: &mut paths,
+//! }
+//! .run(&mut Arena::new(&mut memory))?;
+//! assert!(found >= 1);
+//!
+//! // Restore: the best path into `frames` poses that start on `start` and end on `end`.
+//! let best = &paths[0];
+//! let mut motion = vec![[0.0f32; 3]; frames as usize * j];
+//! let need = RestoreJob::arena_bytes(&blob, best.frames() as usize, frames as usize);
+//! memory.resize(memory.len().max(need), 0);
+//! RestoreJob {
+//!     blob: &blob,
+//!     plan: best,
+//!     start,
+//!     end: Some(end),
+//!     options: RestoreOptions::default(),
+//!     out: &mut motion,
+//! }
+//! .run(&mut Arena::new(&mut memory))?;
+//! // The first frame is the start pose (to float rounding), the last the end pose up to
+//! // where on the floor the motion arrives.
+//! let gap = motion.iter().zip(start).flat_map(|(a, b)| (0..3).map(move |i| a[i] - b[i]));
+//! assert!(gap.fold(0.0f32, |m, d| m.max(d.abs())) < 1e-5);
+//!
+//! // Prediction: 5 futures of 1 s after the observed frames (oldest first, frame-major).
+//! let mut history = vec![[0.0f32; 3]; 10 * j];
+//! for (f, pose) in history.chunks_exact_mut(j).enumerate() {
+//!     blob.pose(91 + f, pose).expect("frames 91..=100");
+//! }
+//! let options = PredictionOptions::default();
+//! let need = PredictionJob::arena_bytes(&options);
+//! memory.resize(memory.len().max(need), 0);
+//! let mut futures = [PathPlan::default(); 5];
+//! let found = PredictionJob {
+//!     blob: &blob,
+//!     history: &history,
+//!     horizon: blob.fps() as u32,
+//!     options,
+//!     out: &mut futures,
+//! }
+//! .run(&mut Arena::new(&mut memory))?;
+//! assert_eq!(found, 5);
+//! // Each future restores like a completion, from the last observed pose with `end: None`.
+//!
+//! // Too little memory is an error that says how much is needed, not a crash.
+//! let mut small = [0u8; 64];
+//! let too_small = CompletionJob {
+//!     blob: &blob,
+//!     start,
+//!     end,
+//!     frames,
+//!     options: CompletionOptions::default(),
+//!     out: &mut paths,
+//! }
+//! .run(&mut Arena::new(&mut small));
+//! assert!(matches!(too_small, Err(Error::ArenaTooSmall { .. })));
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! Rotations a character can play come from [`rotations::RotationRestoreJob`] when the
+//! blob keeps them; pose search alone is [`search::PoseSearchJob`]. The C ABI (`capi/`)
+//! wraps these same jobs for C, C#, Python and WASM callers.
 #![no_std]
 #![deny(missing_docs)]
 // Hostile-input hygiene (issue 7): nothing outside tests may panic, index unchecked or
