@@ -2,7 +2,7 @@
 //! watches open, pose search, completion, restore and prediction.
 
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
-use mograph_runtime::rotations::RotationRestoreJob;
+use mograph_runtime::rotations::{RotationRestoreJob, SourcePoseJob};
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
     PredictionOptions, SearchMode,
@@ -174,6 +174,25 @@ fn rotation_restore_does_not_allocate() {
         .unwrap()
         .frame(100, &mut start_rot)
         .unwrap();
+    // A character's pose (the source skeleton's rotations) into a query pose: no arena,
+    // no allocation.
+    let rv = blob.rotations().unwrap();
+    let tr: Vec<[f32; 3]> = (0..rv.translation_slots())
+        .map(|k| rv.translation(100, k).unwrap())
+        .collect();
+    let mut canonical = vec![[0.0f32; 3]; j];
+    let (r, n) = allocations(|| {
+        SourcePoseJob {
+            blob: &blob,
+            rotations: &start_rot,
+            translations: &tr,
+            offset_set: 0,
+            out: &mut canonical,
+        }
+        .run()
+    });
+    assert_eq!(n, 0, "source pose allocated");
+    r.unwrap();
     let need = RotationRestoreJob::arena_bytes(&blob, plans[0].frames() as usize, 121);
     let mut exact_arena = vec![0u8; need];
     // Without and with the rotations' foot lock (which takes its scratch from the arena),

@@ -40,6 +40,8 @@
 
 mod feet;
 pub mod quat;
+mod source_pose;
+pub use source_pose::SourcePoseJob;
 
 use crate::arena::{Arena, ArenaPlan};
 use crate::blob::{Blob, RotationsView, MAX_JOINTS};

@@ -11,8 +11,9 @@ use mograph::query;
 use mograph_runtime::blob::rotations::MAX_ANGLE_ERROR;
 use mograph_runtime::blob::{RotationsView, SequenceRef};
 use mograph_runtime::restore::{RestoreOptions, Transition};
+use mograph_runtime::rotations::SourcePoseJob;
 use mograph_runtime::search::{CompletionOptions, SearchMode, Segment};
-use mograph_runtime::Blob;
+use mograph_runtime::{Blob, Error};
 use mograph_tests::{
     bundled, dist, graph_with_rotations, graph_with_rotations_and_net, knee_flips,
 };
@@ -103,6 +104,161 @@ fn fk_canonical_in(
             ]
         })
         .collect()
+}
+
+/// The runtime's [`SourcePoseJob`] on one frame of rotations and translations.
+fn source_pose(
+    blob: &Blob,
+    q: &[[f32; 4]],
+    tr: &[[f32; 3]],
+    offset_set: usize,
+) -> Result<Vec<[f32; 3]>, Error> {
+    let mut out = vec![[0.0f32; 3]; blob.joints()];
+    SourcePoseJob {
+        blob,
+        rotations: q,
+        translations: tr,
+        offset_set,
+        out: &mut out,
+    }
+    .run()?;
+    Ok(out)
+}
+
+/// One stored frame's rotations and translations.
+fn stored_frame(rot: &RotationsView, f: u32) -> (Vec<[f32; 4]>, Vec<[f32; 3]>) {
+    let mut q = vec![[0.0f32; 4]; rot.joints()];
+    rot.frame(f as usize, &mut q).unwrap();
+    let tr = (0..rot.translation_slots())
+        .map(|k| rot.translation(f as usize, k).unwrap())
+        .collect();
+    (q, tr)
+}
+
+/// An engine knows its character's pose as local rotations and a root translation. With
+/// [`SourcePoseJob`] that pose is the query: a completion between two such poses, with the
+/// same rotations as the rotation restore's start and end, starts on the character's
+/// positions and rotations, and FK of its first restored frame gives the start pose back.
+/// Bad inputs are errors naming what is wrong.
+#[test]
+fn a_played_pose_of_the_source_skeleton_is_a_query_pose() {
+    let bytes = graph_with_rotations();
+    let blob = Blob::open(&bytes).unwrap();
+    let rot = blob.rotations().unwrap();
+    let s1 = seq_named(&blob, "131_01.bvh");
+    let s3 = seq_named(&blob, "131_03.bvh");
+    let (a, b) = (s1.first_frame + 60, s3.first_frame + 200);
+    let (qa, ta) = stored_frame(rot, a);
+    let (qb, tb) = stored_frame(rot, b);
+    // The character stands where the take stood, turned a quarter and moved 3 m: its
+    // root's rotation and translation say so, as an engine's would.
+    let turn = [0.5f32.sqrt(), 0.0, 0.5f32.sqrt(), 0.0];
+    let mut qa = qa;
+    qa[0] = mograph_runtime::rotations::quat::mul(turn, qa[0]);
+    let mut ta = ta;
+    ta[0] = mograph_runtime::rotations::quat::rotate(turn, ta[0]);
+    ta[0][0] += 3.0;
+    let start = source_pose(&blob, &qa, &ta, 0).unwrap();
+    let end = source_pose(&blob, &qb, &tb, 0).unwrap();
+    // The turned pose is the stored one turned and moved (to the blob's quantization).
+    let stored = pose(&blob, a);
+    let mut worst = 0.0f32;
+    for (p, s) in start.iter().zip(&stored) {
+        let mut t = mograph_runtime::rotations::quat::rotate(turn, *s);
+        t[0] += 3.0;
+        worst = worst.max(dist(*p, t));
+    }
+    assert!(worst < 2e-3, "turned pose off by {worst} m");
+
+    let results = query::complete_with(
+        &blob,
+        &start,
+        &end,
+        91,
+        3,
+        exact(),
+        RestoreOptions::default(),
+        Some(&qa),
+        Some(&qb),
+    )
+    .unwrap();
+    assert!(!results.is_empty());
+    let (n, slots, j) = (rot.joints(), rot.translation_slots(), blob.joints());
+    for m in &results {
+        let (q, tr) = (
+            m.rotations.as_ref().unwrap(),
+            m.translations.as_ref().unwrap(),
+        );
+        // The rotations start on the character's exactly (to float rounding).
+        for (x, y) in q[..n].iter().zip(&qa) {
+            assert!(
+                qangle(*x, *y) < 1e-4,
+                "start rotation off by {}",
+                qangle(*x, *y)
+            );
+        }
+        // Positions start on the start pose; FK of the first rotations gives it back.
+        let first = source_pose(&blob, &q[..n], &tr[..slots], 0).unwrap();
+        for c in 0..j {
+            assert!(dist(m.frames[c], start[c]) < 1e-5);
+            assert!(
+                dist(first[c], start[c]) < 2e-3,
+                "joint {c}: {}",
+                dist(first[c], start[c])
+            );
+        }
+    }
+
+    // Bad inputs: each a clear error.
+    let err =
+        |q: &[[f32; 4]], tr: &[[f32; 3]], set: usize| source_pose(&blob, q, tr, set).unwrap_err();
+    let mut nan = qa.clone();
+    nan[3][1] = f32::NAN;
+    let mut zero = qa.clone();
+    zero[5] = [0.0; 4];
+    let mut far = ta.clone();
+    far[0][2] = 1e9;
+    for (e, what) in [
+        (err(&qa[1..], &ta, 0), "rotation count"),
+        (err(&nan, &ta, 0), "not finite or zero"),
+        (err(&zero, &ta, 0), "not finite or zero"),
+        (err(&qa, &ta[..0], 0), "translation count"),
+        (err(&qa, &far, 0), "within 1e6 m"),
+        (err(&qa, &ta, rot.skeleton().offset_sets()), "offset_set"),
+    ] {
+        assert!(e.to_string().contains(what), "{e} (wanted: {what})");
+    }
+    let mut short = vec![[0.0f32; 3]; j - 1];
+    let e = SourcePoseJob {
+        blob: &blob,
+        rotations: &qa,
+        translations: &ta,
+        offset_set: 0,
+        out: &mut short,
+    }
+    .run()
+    .unwrap_err();
+    assert!(matches!(e, Error::OutputTooSmall { .. }), "{e}");
+    // A blob without rotations says how to get them.
+    let opts = mograph::pipeline::BuildOptions {
+        fps: Some(30.0),
+        index: None,
+        rotations: Some(false),
+        ..Default::default()
+    };
+    let plain = mograph::pipeline::build(&[bundled().join("131_01.bvh")], &opts).unwrap();
+    let plain = Blob::open(&plain.blob).unwrap();
+    let mut out = vec![[0.0f32; 3]; plain.joints()];
+    let e = SourcePoseJob {
+        blob: &plain,
+        rotations: &qa,
+        translations: &ta,
+        offset_set: 0,
+        out: &mut out,
+    }
+    .run()
+    .unwrap_err();
+    assert!(e.to_string().contains("--rotations"), "{e}");
 }
 
 /// Checks the line layout Blender's BVH importer (`io_anim_bvh`, `read_bvh`) relies on: it
@@ -950,7 +1106,7 @@ fn two_releases_of_one_skeleton_are_retargeted_onto_one_rest_pose() {
         }
     }
     // Every take: FK of its stored rotations on its own set gives its stored positions.
-    let mut worst = 0.0f32;
+    let (mut worst, mut worst_job) = (0.0f32, 0.0f32);
     for t in 0..blob.sequence_count() {
         let s = blob.sequence(t).unwrap();
         let set = sk.take_offset_set(t).unwrap();
@@ -965,16 +1121,24 @@ fn two_releases_of_one_skeleton_are_retargeted_onto_one_rest_pose() {
             for (a, b) in p.iter().zip(pose(&blob, f)) {
                 worst = worst.max(dist(*a, b));
             }
+            // The runtime's own FK (what an engine calls with its character's pose) agrees
+            // with the f64 reference on every set.
+            for (a, b) in p.iter().zip(source_pose(&blob, &q, &tr, set).unwrap()) {
+                worst_job = worst_job.max(dist(*a, b));
+            }
         }
     }
     eprintln!(
         "retargeted CMU: {} offset sets, worst bone direction between the releases' sets \
-         {worst_dir:.1} deg, worst FK vs stored positions {:.3} mm",
+         {worst_dir:.1} deg, worst FK vs stored positions {:.3} mm, SourcePoseJob vs f64 FK \
+         {:.4} mm",
         sk.offset_sets(),
-        worst * 1e3
+        worst * 1e3,
+        worst_job * 1e3
     );
     assert!(worst_dir < 30.0, "{worst_dir}");
     assert!(worst < 2e-3, "{worst}");
+    assert!(worst_job < 1e-4, "{worst_job}");
     // Completions from one release to the other.
     let s5 = seq_named(&blob, "05_06.bvh");
     let s3 = seq_named(&blob, "131_03.bvh");
