@@ -12,7 +12,7 @@ export const STATUS = {
   14: 'checksum mismatch', 15: 'schema', 16: 'sections', 17: 'count', 18: 'invalid value',
   20: 'arena too small', 21: 'output too small', 22: 'bad pose', 23: 'bad option', 24: 'no index',
 };
-const ABI_VERSION = 2; // MOGRAPH_ABI_VERSION in capi/include/mograph.h
+const ABI_VERSION = 3; // MOGRAPH_ABI_VERSION in capi/include/mograph.h
 const PATH_BYTES = 136; // MographPath: 16 segments of (first, last) u32, count u32, cost f32
 // MographRestoreOptions (capi/include/mograph.h): 12 words; the three the page sets.
 const RESTORE_BYTES = 48, FOOT_LOCK_AT = 16, KNEE_RATE_AT = 40, PLACE_END_AT = 44;

@@ -331,7 +331,7 @@ namespace Mograph
         public const string Library = "mograph_capi";
 #endif
         /// <summary>The header's MOGRAPH_ABI_VERSION this binding was written for.</summary>
-        public const uint AbiVersion = 2;
+        public const uint AbiVersion = 3;
 
         [DllImport(Library)] public static extern IntPtr mograph_error_message(int code);
         [DllImport(Library)] public static extern uint mograph_abi_version();
@@ -405,6 +405,10 @@ namespace Mograph
             UIntPtr rotationsLen, ref RestoreOptions o, [Out] byte[] arena, UIntPtr arenaLen,
             [Out] float[] rotations, UIntPtr rotationsOutLen, [Out] float[] translations,
             UIntPtr translationsLen);
+
+        [DllImport(Library)]
+        public static extern Status mograph_source_pose(IntPtr h, float[] rotations, UIntPtr rotationsLen,
+            float[] translations, UIntPtr translationsLen, uint frame, [Out] float[] pose, UIntPtr poseLen);
 
         /// <summary>The runtime's message for a status (any value).</summary>
         public static string Message(Status s)
@@ -684,6 +688,28 @@ namespace Mograph
                 startRotations, endRotations, Native.Len(rotationsLen), ref options, a, need,
                 into.Quaternions, Native.Len(into.Quaternions), into.Translations,
                 Native.Len(into.Translations)), "mograph_restore_rotations");
+        }
+
+        /// <summary>
+        /// A character's pose as the query pose the searches take (3 floats a joint, Joints
+        /// of them): forward kinematics of `rotations` (4 floats w, x, y, z a source joint,
+        /// local, the root's in the world) and `translations` (3 floats a slot: the root's,
+        /// then each animated joint's local one; metres, Y up) on the bone lengths of the
+        /// take holding database frame `frame`. Pass the same rotations to RestoreRotations
+        /// as `startRotations`. Converted from Unity's left-handed frame first if need be.
+        /// </summary>
+        public float[] SourcePose(float[] rotations, float[] translations, uint frame = 0)
+        {
+            float[] pose = new float[3 * Joints];
+            SourcePose(rotations, translations, frame, pose);
+            return pose;
+        }
+
+        /// <summary>SourcePose into `into` (3 * Joints floats, reused: no garbage per frame).</summary>
+        public void SourcePose(float[] rotations, float[] translations, uint frame, float[] into)
+        {
+            Native.Check(Native.mograph_source_pose(H, rotations, Native.Len(rotations), translations,
+                Native.Len(translations), frame, into, Native.Len(into)), "mograph_source_pose");
         }
 
         private static void CheckPath(MotionPath path)

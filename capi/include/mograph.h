@@ -19,7 +19,7 @@
 // is raised). A caller that loads the library at run time compares
 // `mograph_abi_version()` with this macro and refuses a library built for another
 // header, which would read its structs wrongly.
-#define MOGRAPH_ABI_VERSION 2
+#define MOGRAPH_ABI_VERSION 3
 
 // Result of every call that can fail. `MOGRAPH_STATUS_OK` is 0.
 typedef enum MographStatus {
@@ -507,6 +507,26 @@ enum MographStatus mograph_blob_rest_offsets(const struct MographBlob *h,
                                              uint32_t frame,
                                              float *offsets,
                                              size_t offsets_cap);
+
+// A character's pose into the canonical query pose the searches take: forward
+// kinematics of the source skeleton from `rotations` (`4 * source_joints` floats: each
+// joint's local rotation `w, x, y, z`, the root's in the world) and `translations`
+// (`3 * translation_slots` floats: the root's translation, then each animated joint's
+// local one; metres, Y up, on the blob's floor), on the bone lengths of the take that
+// holds database frame `frame` (0: the first take's), then each canonical joint as the
+// builder picked it. Writes `blob_joints` points (`3 * blob_joints` floats) to `out`;
+// pass the same rotations to [`mograph_restore_rotations`] as `start_rotations`. No arena.
+//
+// # Safety
+// Every pointer is NULL or valid for its length.
+enum MographStatus mograph_source_pose(const struct MographBlob *h,
+                                       const float *rotations,
+                                       size_t rotations_len,
+                                       const float *translations,
+                                       size_t translations_len,
+                                       uint32_t frame,
+                                       float *out,
+                                       size_t out_len);
 
 // Arena bytes [`mograph_restore_rotations`] needs to turn `path` into `frames` frames (0
 // for NULL or a blob without rotations).

@@ -52,7 +52,7 @@ __all__ = [
 ]
 
 #: The C ABI this file was written for; a library of another version is refused.
-ABI_VERSION = 2
+ABI_VERSION = 3
 #: Segments a path holds at most (jumps + 1).
 MAX_SEGMENTS = 16
 
@@ -415,6 +415,7 @@ def _declare(lib):
                 c_size_t,
             ],
         ),
+        "mograph_source_pose": (c_int32, [h, f, c_size_t, f, c_size_t, c_uint32, f, c_size_t]),
     }
     for name, (restype, argtypes) in sigs.items():
         fn = getattr(lib, name)
@@ -614,6 +615,22 @@ class Graph:
         a, view = _float_out(3 * self.source_joints)
         _check(_lib().mograph_blob_rest_offsets(self._h, frame, view, len(a)), "mograph_blob_rest_offsets")
         return a
+
+    def source_pose(self, rotations, translations, frame=0):
+        """A character's pose as the canonical query pose (``3 * joints`` floats) the searches
+        take: forward kinematics of ``rotations`` (``4 * source_joints`` floats, local ``w, x,
+        y, z``, the root's in the world) and ``translations`` (``3 * translation_slots``
+        floats: the root's, then each animated joint's local one; metres, Y up) on the bone
+        lengths of the take holding ``frame``. Pass the same rotations to
+        ``restore_rotations`` as ``start_rotations``."""
+        r, n_r = _floats(rotations, "rotations")
+        t, n_t = _floats(translations, "translations")
+        out, view = _float_out(3 * self.joints)
+        _check(
+            _lib().mograph_source_pose(self._h, r, n_r, t, n_t, frame, view, len(out)),
+            "mograph_source_pose",
+        )
+        return out
 
     # --- Queries. ---
 

@@ -154,7 +154,7 @@ pub extern "C" fn mograph_error_message(code: i32) -> *const c_char {
 /// is raised). A caller that loads the library at run time compares
 /// `mograph_abi_version()` with this macro and refuses a library built for another
 /// header, which would read its structs wrongly.
-pub const MOGRAPH_ABI_VERSION: u32 = 2;
+pub const MOGRAPH_ABI_VERSION: u32 = 3;
 
 /// The `MOGRAPH_ABI_VERSION` this library was built with.
 #[no_mangle]
@@ -1291,6 +1291,52 @@ pub unsafe extern "C" fn mograph_blob_rest_offsets(
         for (j, o) in out.iter_mut().enumerate() {
             *o = sk.offset_in(set, j).ok_or(MographStatus::OutOfRange)?;
         }
+        Ok(())
+    })())
+}
+
+/// A character's pose into the canonical query pose the searches take: forward
+/// kinematics of the source skeleton from `rotations` (`4 * source_joints` floats: each
+/// joint's local rotation `w, x, y, z`, the root's in the world) and `translations`
+/// (`3 * translation_slots` floats: the root's translation, then each animated joint's
+/// local one; metres, Y up, on the blob's floor), on the bone lengths of the take that
+/// holds database frame `frame` (0: the first take's), then each canonical joint as the
+/// builder picked it. Writes `blob_joints` points (`3 * blob_joints` floats) to `out`;
+/// pass the same rotations to [`mograph_restore_rotations`] as `start_rotations`. No arena.
+///
+/// # Safety
+/// Every pointer is NULL or valid for its length.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_source_pose(
+    h: *const MographBlob,
+    rotations: *const f32,
+    rotations_len: usize,
+    translations: *const f32,
+    translations_len: usize,
+    frame: u32,
+    out: *mut f32,
+    out_len: usize,
+) -> MographStatus {
+    done((|| {
+        let blob = unsafe { blob(h) }?;
+        let rotations = unsafe { quats(rotations, rotations_len) }?;
+        let translations = unsafe { points(translations, translations_len) }?;
+        blob.rotations().ok_or(MographStatus::BadOption)?;
+        let offset_set = blob
+            .rest_offset_set(frame)
+            .ok_or(MographStatus::OutOfRange)?;
+        if out_len % 3 != 0 {
+            return Err(MographStatus::BadLength);
+        }
+        let out = unsafe { points_mut(out, out_len) }?;
+        mograph_runtime::rotations::SourcePoseJob {
+            blob,
+            rotations,
+            translations,
+            offset_set,
+            out,
+        }
+        .run()?;
         Ok(())
     })())
 }

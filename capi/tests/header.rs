@@ -5,7 +5,11 @@
 /// Fingerprint of the header's declarations (comments and spacing left out) for each
 /// `MOGRAPH_ABI_VERSION`. A change to a struct or an export changes it: raise
 /// `MOGRAPH_ABI_VERSION` in `src/lib.rs` and add the new pair here.
-const ABI_FINGERPRINTS: &[(u32, u64)] = &[(1, 0x0dd0_785d_f969_a1fb), (2, 0xa8f6_dffb_f9ea_2896)];
+const ABI_FINGERPRINTS: &[(u32, u64)] = &[
+    (1, 0x0dd0_785d_f969_a1fb),
+    (2, 0xa8f6_dffb_f9ea_2896),
+    (3, 0x7667_d61f_9db0_8c8d),
+];
 
 #[test]
 fn header_matches_cbindgen_output() {

@@ -271,6 +271,43 @@ static class GoldenTest
         Console.WriteLine(name + ": rotations of " + joints + " source joints over " + frames
             + " frames, unit within " + worst + ", left-handed FK within " + off
             + " m (unconverted rotations: " + moved + " m)");
+        // The runtime's FK of a frame's rotations (a character's pose as a query): every
+        // canonical joint lies on a source joint of the managed FK, or midway between two.
+        uint first = path.GetSegment(0).First;
+        int k = frames / 2;
+        float[] fq = new float[4 * joints], ft = new float[3 * slots];
+        Array.Copy(rot.Quaternions, 4 * joints * k, fq, 0, fq.Length);
+        Array.Copy(rot.Translations, 3 * slots * k, ft, 0, ft.Length);
+        float[] pose = g.SourcePose(fq, ft, first);
+        float[] fk = Fk(parents, offsets, rot, slots, k);
+        float farthest = 0;
+        for (int c = 0; c < g.Joints; c++)
+        {
+            float best = float.MaxValue;
+            for (int a = 0; a < joints; a++)
+                for (int b = a; b < joints; b++)
+                {
+                    float d = 0;
+                    for (int x = 0; x < 3; x++)
+                    {
+                        float m = (fk[3 * a + x] + fk[3 * b + x]) / 2 - pose[3 * c + x];
+                        d += m * m;
+                    }
+                    best = Math.Min(best, (float)Math.Sqrt(d));
+                }
+            farthest = Math.Max(farthest, best);
+        }
+        Check(farthest < 1e-4f,
+            name + ": SourcePose lands " + farthest + " m from the managed FK");
+        before = GC.GetAllocatedBytesForCurrentThread();
+        g.SourcePose(fq, ft, first, pose);
+        garbage = GC.GetAllocatedBytesForCurrentThread() - before;
+        Check(garbage == 0, name + ": SourcePose into a reused array allocated " + garbage + " bytes");
+        Check(Throws(() => g.SourcePose(new float[8], ft, first)) == Status.BadPose,
+            name + ": SourcePose of too few rotations");
+        Check(Throws(() => g.SourcePose(fq, ft, (uint)g.Frames + 5)) == Status.OutOfRange,
+            name + ": SourcePose on a frame past the blob");
+        Console.WriteLine(name + ": SourcePose within " + farthest + " m of the managed FK");
     }
 
     // Global joint positions of one frame: parents before children, the root at its

@@ -268,6 +268,17 @@ def check_rotation_fk(g):
     wrong = off_by(mograph.Rotations(q, rot.translations, rot.frames, rot.joints, rot.slots))
     check(wrong > 0.01, "conjugated rotations land within %g m too" % wrong)
     print("forward kinematics of the rotations: within %g m of the positions (conjugated: %g m)" % (off, wrong))
+    # The runtime's own FK (what a character's pose goes through to become a query): the
+    # first restored frame's rotations give the start pose (later frames differ by the
+    # positions' smoothing and foot lock, which the rotations do not have by default).
+    n, slots, j = rot.joints, rot.slots, g.joints
+    q, t = rot.quaternions[: 4 * n], rot.translations[: 3 * slots]
+    p = g.source_pose(q, t, first)
+    worst = max(math.dist(p[3 * c : 3 * c + 3], start[3 * c : 3 * c + 3]) for c in range(j))
+    check(worst < 1e-3, "source_pose of the first restored rotations lands %g m from the start" % worst)
+    check(throws(lambda: g.source_pose(q[4:], t)) == mograph.Status.BAD_POSE, "source_pose: short rotations")
+    check(throws(lambda: g.source_pose(q, t, g.frames + 5)) == mograph.Status.OUT_OF_RANGE, "source_pose: frame")
+    print("source_pose of the first restored rotations: within %g m of the start pose" % worst)
 
 
 def fk(parents, offsets, rot, frame):
