@@ -513,6 +513,60 @@ fn wasm_module_answers_the_golden_queries_like_the_native_runtime() {
         .zip(&got)
         .all(|(a, b)| a.to_bits() == *b));
 
+    // A character's pose (stored rotations, turned and moved as an engine's would be) into
+    // a query pose: the module's forward kinematics equals the native job's bit for bit.
+    let rot = native_blob
+        .rotations()
+        .expect("the golden blob keeps rotations");
+    let turn = [0.8f32, 0.0, 0.6, 0.0];
+    for f in [0usize, 333, 777, frames - 1] {
+        let mut q = vec![[0.0f32; 4]; rot.joints()];
+        rot.frame(f, &mut q).unwrap();
+        q[0] = mograph_runtime::rotations::quat::mul(turn, q[0]);
+        let mut tr: Vec<[f32; 3]> = (0..rot.translation_slots())
+            .map(|k| rot.translation(f, k).unwrap())
+            .collect();
+        tr[0][0] += 2.5;
+        let mut native = vec![[0.0f32; 3]; joints];
+        mograph_runtime::rotations::SourcePoseJob {
+            blob: &native_blob,
+            rotations: &q,
+            translations: &tr,
+            offset_set: native_blob.rest_offset_set(f as u32).unwrap(),
+            out: &mut native,
+        }
+        .run()
+        .unwrap();
+        let mark = w.next;
+        let qw: Vec<u32> = q.iter().flatten().map(|v| v.to_bits()).collect();
+        let q_at = w.put_words(&qw);
+        let t_at = w.put_points(&tr);
+        let out = w.alloc(joints * 12);
+        w.ok(
+            "mograph_source_pose",
+            &[
+                blob as i64,
+                q_at as i64,
+                qw.len() as i64,
+                t_at as i64,
+                (tr.len() * 3) as i64,
+                f as i64,
+                out as i64,
+                (joints * 3) as i64,
+            ],
+        );
+        let got = w.words(out, joints * 3);
+        w.reset(mark);
+        assert!(
+            native
+                .iter()
+                .flatten()
+                .zip(&got)
+                .all(|(a, b)| a.to_bits() == *b),
+            "source pose of frame {f}: wasm and native differ in some bit"
+        );
+    }
+
     let mut failures = Vec::new();
     for q in &g.queries {
         let wasm = run_in_wasm(&mut w, blob, joints, q);
