@@ -9,7 +9,7 @@ use crate::queries::{self, COMPLETIONS, PREDICTIONS, SEARCHES};
 use core::fmt::Write;
 use mograph_runtime::blob::{SectionKind, MAX_JOINTS};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
-use mograph_runtime::rotations::RotationRestoreJob;
+use mograph_runtime::rotations::{RotationRestoreJob, SourcePoseJob};
 use mograph_runtime::search::{
     CompletionJob, PathPlan, PoseMatch, PoseSearchJob, PredictionJob, SearchMode,
 };
@@ -330,6 +330,38 @@ fn rotations<W: Write, C: Clock>(
             .iter()
             .flatten();
         for v in root.chain(joints) {
+            let _ = write!(cx.out, " {}", Bits(*v));
+        }
+        let _ = writeln!(cx.out);
+    }
+    // The same frames back into canonical poses, as an engine turns its character's pose
+    // into a query (`SRC`: the pose's floats).
+    let set = path
+        .plan
+        .segments()
+        .first()
+        .and_then(|seg| blob.rest_offset_set(seg.first))
+        .unwrap_or(0);
+    let mut pose = [[0.0f32; 3]; MAX_JOINTS];
+    let j = blob.joints();
+    for &f in samples {
+        let (Some(rotations), Some(translations)) = (
+            quats.get(f * s..(f + 1) * s),
+            trans.get(f * slots..(f + 1) * slots),
+        ) else {
+            continue;
+        };
+        SourcePoseJob {
+            blob,
+            rotations,
+            translations,
+            offset_set: set,
+            out: &mut pose[..j],
+        }
+        .run()
+        .map_err(|e| cx.fail("source pose", e))?;
+        let _ = write!(cx.out, "SRC {kind} {q} {k} {f}");
+        for v in pose[..j].iter().flatten() {
             let _ = write!(cx.out, " {}", Bits(*v));
         }
         let _ = writeln!(cx.out);

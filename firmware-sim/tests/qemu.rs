@@ -19,6 +19,7 @@ use mograph_firmware_sim::queries::{self, COMPLETIONS, PREDICTIONS, SEARCHES};
 use mograph_firmware_sim::Clock;
 use mograph_runtime::blob::{align_up, Header, SectionKind, MAX_JOINTS, PREFIX_LEN};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::rotations::SourcePoseJob;
 use mograph_runtime::search::{
     CompletionJob, PathPlan, PoseMatch, PoseSearchJob, PredictionJob, SearchMode,
 };
@@ -307,6 +308,26 @@ fn expected_lines(blob: &Blob) -> Vec<String> {
                         .collect();
                     out.push(format!("ROT {kind} {q} {k} {f}{vals}"));
                 }
+                // The sampled frames' rotations back into canonical poses.
+                let set = blob.rest_offset_set(m.plan.segments()[0].first).unwrap();
+                for f in sampled_frames(frames) {
+                    let mut pose = vec![[0.0f32; 3]; j];
+                    SourcePoseJob {
+                        blob,
+                        rotations: &quats[f * s..(f + 1) * s],
+                        translations: &trans[f * slots..(f + 1) * slots],
+                        offset_set: set,
+                        out: &mut pose,
+                    }
+                    .run()
+                    .unwrap();
+                    let vals: String = pose
+                        .iter()
+                        .flatten()
+                        .map(|v| format!(" {}", Bits(*v)))
+                        .collect();
+                    out.push(format!("SRC {kind} {q} {k} {f}{vals}"));
+                }
             }
         }
     };
@@ -374,7 +395,7 @@ fn expected_lines(blob: &Blob) -> Vec<String> {
 fn comparable(line: &str) -> Option<String> {
     let f: Vec<&str> = line.split(' ').collect();
     let keep = match f[0] {
-        "MATCH" | "PATH" | "POSE" | "ROT" | "BLOB" | "TRANSITIONS" => f.len(),
+        "MATCH" | "PATH" | "POSE" | "ROT" | "SRC" | "BLOB" | "TRANSITIONS" => f.len(),
         "ROTATIONS" => 7,            // kind q k frames hashes (ticks cut)
         "JOB" => 4,                  // name q planned (used hangs on the arena's address)
         "COMPLETE" | "PREDICT" => 4, // q found frames (ticks cut)
@@ -490,6 +511,7 @@ fn firmware_rotations_equal_the_native_runtime_bit_for_bit() {
         "every result has rotations"
     );
     assert_eq!(run.records("ROT").len(), 3 * results);
+    assert_eq!(run.records("SRC").len(), 3 * results);
 }
 
 /// A clock for the native run of the firmware's own code.
