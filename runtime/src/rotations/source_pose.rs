@@ -20,6 +20,7 @@ use super::quat::{self, Quat};
 use crate::blob::{Blob, SourceSkeleton, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::MAX_COORD;
+use crate::search::pose_search::check_pose;
 
 /// Canonical joint positions of one source-skeleton pose.
 pub struct SourcePoseJob<'b, 'q, 'o> {
@@ -83,7 +84,8 @@ impl SourcePoseJob<'_, '_, '_> {
         Ok(())
     }
 
-    /// Writes the canonical positions into `out`. Needs no arena: two arrays of
+    /// Writes the canonical positions into `out`: a pose every search accepts, or an error
+    /// (a pose past 1e6 m is [`Error::BadPose`]). Needs no arena: two arrays of
     /// [`MAX_JOINTS`] on the stack.
     pub fn run(self) -> Result<(), Error> {
         self.validate()?;
@@ -126,6 +128,8 @@ impl SourcePoseJob<'_, '_, '_> {
                 (pa[2] + pb[2]) * 0.5,
             ];
         }
-        Ok(())
+        // What comes out is always a pose the searches take (a root just inside the bound
+        // with a long chain of bones could land outside it).
+        check_pose(self.blob, self.out)
     }
 }

@@ -218,12 +218,23 @@ fn a_played_pose_of_the_source_skeleton_is_a_query_pose() {
     zero[5] = [0.0; 4];
     let mut far = ta.clone();
     far[0][2] = 1e9;
+    // A root on the bound itself is taken, but the body around it is not: the output is
+    // always a pose the searches accept.
+    let mut edge = ta.clone();
+    edge[0][0] = 1e6;
     for (e, what) in [
         (err(&qa[1..], &ta, 0), "rotation count"),
         (err(&nan, &ta, 0), "not finite or zero"),
         (err(&zero, &ta, 0), "not finite or zero"),
         (err(&qa, &ta[..0], 0), "translation count"),
-        (err(&qa, &far, 0), "within 1e6 m"),
+        (
+            err(&qa, &far, 0),
+            "translations must be finite and within 1e6 m",
+        ),
+        (
+            err(&qa, &edge, 0),
+            "coordinates must be finite and within 1e6 m",
+        ),
         (err(&qa, &ta, rot.skeleton().offset_sets()), "offset_set"),
     ] {
         assert!(e.to_string().contains(what), "{e} (wanted: {what})");
