@@ -135,6 +135,16 @@ enum Query {
         frames: N,
         restore: RestoreSpec,
     },
+    /// A character's pose into a query pose: a database frame's rotations and
+    /// translations with edits (joint, component 0..=3 of its rotation or 4..=6 of a
+    /// translation slot, value), or any values at all.
+    SourcePose {
+        frame: N,
+        edits: Vec<(u8, u8, F)>,
+        raw: Option<(Vec<[F; 4]>, Vec<[F; 3]>)>,
+        set: N,
+        out_len: N,
+    },
 }
 
 #[derive(Arbitrary, Debug)]
@@ -334,6 +344,59 @@ fuzz_target!(|input: Input| {
                 input.misalign,
                 s,
             );
+        }
+        Query::SourcePose {
+            frame,
+            edits,
+            raw,
+            set,
+            out_len,
+        } => {
+            let (mut q, mut t) = (vec![[1.0f32, 0.0, 0.0, 0.0]; 31], vec![[0.0f32; 3]; 1]);
+            let sets = blob
+                .rotations()
+                .map_or(1, |r| r.skeleton().offset_sets() as u64);
+            if let Some(rot) = blob.rotations() {
+                let f = frame.get(&[0, frames - 1], frames - 1) as usize;
+                q = vec![[0.0; 4]; rot.joints()];
+                rot.frame(f, &mut q).unwrap();
+                t = (0..rot.translation_slots())
+                    .map(|k| rot.translation(f, k).unwrap())
+                    .collect();
+            }
+            for (joint, c, v) in edits.iter().take(8) {
+                let c = *c as usize % 7;
+                if c < 4 {
+                    let k = *joint as usize % q.len();
+                    q[k][c] = v.get();
+                } else {
+                    let k = *joint as usize % t.len();
+                    t[k][c - 4] = v.get();
+                }
+            }
+            if let Some((rq, rt)) = raw {
+                q = rq.iter().take(70).map(|r| r.map(|x| x.get())).collect();
+                t = rt.iter().take(70).map(|r| r.map(|x| x.get())).collect();
+            }
+            let n = out_len.get(&[0, j as u64 - 1, j as u64, j as u64 + 1], 64) as usize;
+            let out = &mut s.frames[..n];
+            let r = no_alloc("source pose", || {
+                mograph_runtime::rotations::SourcePoseJob {
+                    blob,
+                    rotations: &q,
+                    translations: &t,
+                    offset_set: set.get(&[0, 1, sets], u32::MAX as u64) as usize,
+                    out,
+                }
+                .run()
+            });
+            if r.is_ok() {
+                assert!(n == j && blob.rotations().is_some(), "accepted {n} joints");
+                assert!(
+                    finite(&s.frames[..n]),
+                    "source pose not finite or past 1e6 m"
+                );
+            }
         }
     });
 });

@@ -10,7 +10,7 @@
 use arbitrary::Arbitrary;
 use mograph_runtime::blob::{align_up, Header, SectionKind, PREFIX_LEN};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions, Transition};
-use mograph_runtime::rotations::RotationRestoreJob;
+use mograph_runtime::rotations::{RotationRestoreJob, SourcePoseJob};
 use mograph_runtime::search::plan::MAX_JUMPS;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
@@ -469,6 +469,39 @@ pub fn restore_and_check(
             );
         }
         assert!(translations.iter().flatten().all(|c| c.is_finite()));
+        // The first and last frames back into canonical poses, as an engine turns its
+        // character's pose into a query: no allocation, and finite when accepted.
+        let set = plan
+            .segments()
+            .first()
+            .and_then(|seg| blob.rest_offset_set(seg.first))
+            .unwrap_or(0);
+        let mut pose = [[0.0f32; 3]; 64];
+        for f in [0, frames.saturating_sub(1)] {
+            let (Some(q), Some(t)) = (
+                rotations.get(f * n..(f + 1) * n),
+                translations.get(f * slots..(f + 1) * slots),
+            ) else {
+                continue;
+            };
+            let out = &mut pose[..j];
+            let r = no_alloc("source pose", || {
+                SourcePoseJob {
+                    blob,
+                    rotations: q,
+                    translations: t,
+                    offset_set: set,
+                    out,
+                }
+                .run()
+            });
+            if r.is_ok() {
+                assert!(
+                    pose[..j].iter().flatten().all(|c| c.is_finite()),
+                    "source pose of frame {f} is not finite"
+                );
+            }
+        }
     }
 }
 
