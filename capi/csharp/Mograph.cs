@@ -407,6 +407,9 @@ namespace Mograph
             UIntPtr translationsLen);
 
         [DllImport(Library)]
+        public static extern Status mograph_blob_frame_rotations(IntPtr h, uint frame, [Out] float[] rotations,
+            UIntPtr rotationsCap, [Out] float[] translations, UIntPtr translationsCap);
+        [DllImport(Library)]
         public static extern Status mograph_source_pose(IntPtr h, float[] rotations, UIntPtr rotationsLen,
             float[] translations, UIntPtr translationsLen, uint frame, [Out] float[] pose, UIntPtr poseLen);
 
@@ -703,6 +706,16 @@ namespace Mograph
             float[] pose = new float[3 * Joints];
             SourcePose(rotations, translations, frame, pose);
             return pose;
+        }
+
+        /// <summary>
+        /// Database frame `frame` as the source skeleton plays it, into `rotations` (4 *
+        /// SourceJoints floats) and `translations` (3 * TranslationSlots): what SourcePose takes.
+        /// </summary>
+        public void FrameRotations(uint frame, float[] rotations, float[] translations)
+        {
+            Native.Check(Native.mograph_blob_frame_rotations(H, frame, rotations, Native.Len(rotations),
+                translations, Native.Len(translations)), "mograph_blob_frame_rotations");
         }
 
         /// <summary>SourcePose into `into` (3 * Joints floats, reused: no garbage per frame).</summary>

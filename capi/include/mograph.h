@@ -496,6 +496,22 @@ enum MographStatus mograph_blob_source_skeleton(const struct MographBlob *h,
                                                 float *offsets,
                                                 size_t offsets_cap);
 
+// Writes database frame `frame` as the source skeleton plays it: `rotations[0..4 *
+// source_joints]` (local `w, x, y, z`, the root's in the world) and `translations[0..3 *
+// translation_slots]` (the root's, then each animated joint's local one; metres). Either
+// output may be NULL to skip it. [`mograph_source_pose`] of the two gives the frame's pose
+// back (to the blob's quantization).
+//
+// # Safety
+// `h` is NULL or a handle; `rotations` is NULL or `rotations_cap` writable floats,
+// `translations` NULL or `translations_cap`.
+enum MographStatus mograph_blob_frame_rotations(const struct MographBlob *h,
+                                                uint32_t frame,
+                                                float *rotations,
+                                                size_t rotations_cap,
+                                                float *translations,
+                                                size_t translations_cap);
+
 // Writes `offsets[0..3 * source_joints]`: the rest offsets (metres) of the take that
 // holds database frame `frame`. Takes of different performers share one hierarchy but
 // may have their own bone lengths; a result is drawn on its first segment's take's

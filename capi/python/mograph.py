@@ -416,6 +416,7 @@ def _declare(lib):
             ],
         ),
         "mograph_source_pose": (c_int32, [h, f, c_size_t, f, c_size_t, c_uint32, f, c_size_t]),
+        "mograph_blob_frame_rotations": (c_int32, [h, c_uint32, f, c_size_t, f, c_size_t]),
     }
     for name, (restype, argtypes) in sigs.items():
         fn = getattr(lib, name)
@@ -615,6 +616,18 @@ class Graph:
         a, view = _float_out(3 * self.source_joints)
         _check(_lib().mograph_blob_rest_offsets(self._h, frame, view, len(a)), "mograph_blob_rest_offsets")
         return a
+
+    def frame_rotations(self, frame):
+        """Database frame ``frame`` as the source skeleton plays it: ``(rotations,
+        translations)``, ``4 * source_joints`` and ``3 * translation_slots`` floats, what
+        ``source_pose`` takes."""
+        q, q_view = _float_out(4 * self.source_joints)
+        t, t_view = _float_out(3 * self.translation_slots)
+        _check(
+            _lib().mograph_blob_frame_rotations(self._h, frame, q_view, len(q), t_view, len(t)),
+            "mograph_blob_frame_rotations",
+        )
+        return q, t
 
     def source_pose(self, rotations, translations, frame=0):
         """A character's pose as the canonical query pose (``3 * joints`` floats) the searches

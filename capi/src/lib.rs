@@ -1265,6 +1265,54 @@ pub unsafe extern "C" fn mograph_blob_source_skeleton(
     })())
 }
 
+/// Writes database frame `frame` as the source skeleton plays it: `rotations[0..4 *
+/// source_joints]` (local `w, x, y, z`, the root's in the world) and `translations[0..3 *
+/// translation_slots]` (the root's, then each animated joint's local one; metres). Either
+/// output may be NULL to skip it. [`mograph_source_pose`] of the two gives the frame's pose
+/// back (to the blob's quantization).
+///
+/// # Safety
+/// `h` is NULL or a handle; `rotations` is NULL or `rotations_cap` writable floats,
+/// `translations` NULL or `translations_cap`.
+#[no_mangle]
+pub unsafe extern "C" fn mograph_blob_frame_rotations(
+    h: *const MographBlob,
+    frame: u32,
+    rotations: *mut f32,
+    rotations_cap: usize,
+    translations: *mut f32,
+    translations_cap: usize,
+) -> MographStatus {
+    done((|| {
+        let b = unsafe { blob(h) }?;
+        let r = b.rotations().ok_or(MographStatus::BadOption)?;
+        let f = frame as usize;
+        if f >= b.frames() {
+            return Err(MographStatus::OutOfRange);
+        }
+        if !rotations.is_null() {
+            let out = unsafe { out_slice(rotations, rotations_cap) }?;
+            let n = r.joints();
+            let out = out
+                .get_mut(..n.saturating_mul(4))
+                .ok_or(MographStatus::OutputTooSmall)?;
+            for (j, o) in out.chunks_exact_mut(4).enumerate() {
+                o.copy_from_slice(&r.rotation(f, j).ok_or(MographStatus::OutOfRange)?);
+            }
+        }
+        if !translations.is_null() {
+            let out = unsafe { points_mut(translations, translations_cap) }?;
+            let out = out
+                .get_mut(..r.translation_slots())
+                .ok_or(MographStatus::OutputTooSmall)?;
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = r.translation(f, k).ok_or(MographStatus::OutOfRange)?;
+            }
+        }
+        Ok(())
+    })())
+}
+
 /// Writes `offsets[0..3 * source_joints]`: the rest offsets (metres) of the take that
 /// holds database frame `frame`. Takes of different performers share one hierarchy but
 /// may have their own bone lengths; a result is drawn on its first segment's take's

@@ -8,7 +8,7 @@
 const ABI_FINGERPRINTS: &[(u32, u64)] = &[
     (1, 0x0dd0_785d_f969_a1fb),
     (2, 0xa8f6_dffb_f9ea_2896),
-    (3, 0x7667_d61f_9db0_8c8d),
+    (3, 0x3649_a674_a580_d0fa),
 ];
 
 #[test]

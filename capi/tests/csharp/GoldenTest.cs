@@ -307,7 +307,16 @@ static class GoldenTest
             name + ": SourcePose of too few rotations");
         Check(Throws(() => g.SourcePose(fq, ft, (uint)g.Frames + 5)) == Status.OutOfRange,
             name + ": SourcePose on a frame past the blob");
-        Console.WriteLine(name + ": SourcePose within " + farthest + " m of the managed FK");
+        // A stored frame as the source skeleton plays it comes back as its database pose.
+        g.FrameRotations(first, fq, ft);
+        float[] stored = g.SourcePose(fq, ft, first), db = g.Pose((int)first);
+        float storedOff = 0;
+        for (int i = 0; i < stored.Length; i++) storedOff = Math.Max(storedOff, Math.Abs(stored[i] - db[i]));
+        Check(storedOff < 2e-3f, name + ": SourcePose of stored frame " + first + " lands " + storedOff + " m off");
+        Check(Throws(() => g.FrameRotations((uint)g.Frames, fq, ft)) == Status.OutOfRange,
+            name + ": FrameRotations past the last frame");
+        Console.WriteLine(name + ": SourcePose within " + farthest + " m of the managed FK, "
+            + storedOff + " m of a stored frame's pose");
     }
 
     // Global joint positions of one frame: parents before children, the root at its

@@ -276,9 +276,22 @@ def check_rotation_fk(g):
     p = g.source_pose(q, t, first)
     worst = max(math.dist(p[3 * c : 3 * c + 3], start[3 * c : 3 * c + 3]) for c in range(j))
     check(worst < 1e-3, "source_pose of the first restored rotations lands %g m from the start" % worst)
+    # An engine's loop: a frame as the source skeleton plays it, turned into a query pose,
+    # is the database's pose of that frame (to the blob's quantization), on every take.
+    stored = 0.0
+    for i in range(g.takes):
+        f = g.take(i).first_frame + 7
+        sq, st = g.frame_rotations(f)
+        p = g.source_pose(sq, st, f)
+        stored = max(stored, max(math.dist(p[3 * c : 3 * c + 3], g.pose(f)[3 * c : 3 * c + 3]) for c in range(j)))
+    check(stored < 2e-3, "source_pose of stored frames lands %g m from their poses" % stored)
+    check(throws(lambda: g.frame_rotations(g.frames)) == mograph.Status.OUT_OF_RANGE, "frame_rotations: frame")
     check(throws(lambda: g.source_pose(q[4:], t)) == mograph.Status.BAD_POSE, "source_pose: short rotations")
     check(throws(lambda: g.source_pose(q, t, g.frames + 5)) == mograph.Status.OUT_OF_RANGE, "source_pose: frame")
-    print("source_pose of the first restored rotations: within %g m of the start pose" % worst)
+    print(
+        "source_pose of the first restored rotations: within %g m of the start pose; of stored frames: %g m"
+        % (worst, stored)
+    )
 
 
 def fk(parents, offsets, rot, frame):
