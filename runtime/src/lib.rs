@@ -108,9 +108,75 @@
 //! # }
 //! ```
 //!
-//! Rotations a character can play come from [`rotations::RotationRestoreJob`] when the
-//! blob keeps them; pose search alone is [`search::PoseSearchJob`]. The C ABI (`capi/`)
-//! wraps these same jobs for C, C#, Python and WASM callers.
+//! ## A character's pose in, rotations out
+//!
+//! An engine knows its character as local joint rotations and a root translation. With a
+//! blob built with rotations, [`rotations::SourcePoseJob`] makes that the query pose, and
+//! [`rotations::RotationRestoreJob`] gives back rotations to play that start on it:
+//!
+//! ```
+//! use mograph_runtime::restore::RestoreOptions;
+//! use mograph_runtime::rotations::{RotationRestoreJob, SourcePoseJob};
+//! use mograph_runtime::search::{CompletionJob, CompletionOptions, PathPlan};
+//! use mograph_runtime::{Arena, Blob, Error};
+//!
+//! # fn main() -> Result<(), Error> {
+//! # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/golden/cmu30.mgb");
+//! # let bytes = std::fs::read(path).expect("a blob");
+//! let blob = Blob::open(&bytes)?;
+//! let rot = blob.rotations().expect("built with rotations");
+//! let (s, slots, j) = (rot.joints(), rot.translation_slots(), blob.joints());
+//!
+//! // The character: here database frames 100 and 400 as the source skeleton plays them.
+//! let played = |f: usize| {
+//!     let mut q = vec![[0.0f32; 4]; s];
+//!     rot.frame(f, &mut q).expect("a frame");
+//!     let t: Vec<[f32; 3]> = (0..slots).map(|k| rot.translation(f, k).unwrap()).collect();
+//!     (q, t)
+//! };
+//! let ((q0, t0), (q1, t1)) = (played(100), played(400));
+//! let as_query = |q: &[[f32; 4]], t: &[[f32; 3]]| -> Result<Vec<[f32; 3]>, Error> {
+//!     let mut pose = vec![[0.0f32; 3]; j];
+//!     let offset_set = 0; // the bone lengths of take 0's performer
+//!     SourcePoseJob { blob: &blob, rotations: q, translations: t, offset_set, out: &mut pose }
+//!         .run()?;
+//!     Ok(pose)
+//! };
+//! let (start, end) = (as_query(&q0, &t0)?, as_query(&q1, &t1)?);
+//!
+//! let options = CompletionOptions::default();
+//! let mut memory = vec![0u8; CompletionJob::arena_bytes(&blob, &options)];
+//! let frames = 61u32;
+//! let mut paths = [PathPlan::default(); 1];
+//! CompletionJob { blob: &blob, start: &start, end: &end, frames, options, out: &mut paths }
+//!     .run(&mut Arena::new(&mut memory))?;
+//!
+//! // Rotations to play, starting on the character's own rotations.
+//! let need = RotationRestoreJob::arena_bytes(&blob, paths[0].frames() as usize, 61);
+//! memory.resize(memory.len().max(need), 0);
+//! let mut quats = vec![[0.0f32; 4]; 61 * s];
+//! let mut trans = vec![[0.0f32; 3]; 61 * slots];
+//! RotationRestoreJob {
+//!     blob: &blob,
+//!     plan: &paths[0],
+//!     start: &start,
+//!     end: Some(&end),
+//!     start_rotations: Some(&q0),
+//!     end_rotations: Some(&q1),
+//!     options: RestoreOptions::default(),
+//!     out_rotations: &mut quats,
+//!     out_translations: &mut trans,
+//! }
+//! .run(&mut Arena::new(&mut memory))?;
+//! let first = as_query(&quats[..s], &trans[..slots])?;
+//! let gap = first.iter().zip(&start).flat_map(|(a, b)| (0..3).map(move |i| a[i] - b[i]));
+//! assert!(gap.fold(0.0f32, |m, d| m.max(d.abs())) < 1e-3); // the first frame is the character
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! Pose search alone is [`search::PoseSearchJob`]. The C ABI (`capi/`) wraps these same
+//! jobs for C, C#, Python and WASM callers.
 #![no_std]
 #![deny(missing_docs)]
 // Hostile-input hygiene (issue 7): nothing outside tests may panic, index unchecked or
