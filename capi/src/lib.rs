@@ -736,8 +736,8 @@ pub struct MographCompletionOptions {
     /// Cost per metre of foot slide in the frames a path plays (finite, >= 0; 0 ignores
     /// it).
     pub slide_weight: f32,
-    /// Cost per metre that a path's last frame lands from the end pose as given (finite,
-    /// at least 0; 0 ignores where a path ends). Pair it with
+    /// Cost per metre that a path's last frame lands from the end pose as given (0 to
+    /// 1e6; 0 ignores where a path ends). Pair it with
     /// `MographRestoreOptions::place_end = 1`.
     pub placement_weight: f32,
 }

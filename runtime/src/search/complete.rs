@@ -52,9 +52,13 @@ pub struct CompletionOptions {
     /// the same weight per metre its root strays from the straight schedule between the
     /// start and the end: a guide that steers the beam and is given back when a path
     /// finishes. 0 ignores where a path ends (the end pose is then met up to a floor
-    /// transform).
+    /// transform); at most [`MAX_PLACEMENT_WEIGHT`].
     pub placement_weight: f32,
 }
+
+/// Largest [`CompletionOptions::placement_weight`] (cost per metre; the CLI's `--place-end`
+/// uses 2): with coordinates bounded by 1e6 m, every charge stays far from `f32::MAX`.
+pub const MAX_PLACEMENT_WEIGHT: f32 = 1e6;
 
 impl Default for CompletionOptions {
     fn default() -> Self {
@@ -114,9 +118,13 @@ impl CompletionOptions {
                 what: "slide_weight must be finite and >= 0",
             });
         }
-        if !(self.placement_weight.is_finite() && self.placement_weight >= 0.0) {
+        // The guide charged on the way is given back when a path finishes: a weight so large
+        // that the charges saturate would give back infinity (a cost of minus infinity).
+        if !(self.placement_weight.is_finite()
+            && (0.0..=MAX_PLACEMENT_WEIGHT).contains(&self.placement_weight))
+        {
             return Err(Error::BadOption {
-                what: "placement_weight must be finite and >= 0",
+                what: "placement_weight must be in [0, 1e6]",
             });
         }
         Ok(())

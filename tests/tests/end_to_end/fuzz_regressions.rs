@@ -3,6 +3,7 @@
 
 use mograph_runtime::blob::{Header, SECTION_ALIGN};
 use mograph_runtime::restore::{RestoreJob, RestoreOptions};
+use mograph_runtime::search::complete::MAX_PLACEMENT_WEIGHT;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PredictionJob, PredictionOptions, SearchMode,
 };
@@ -139,6 +140,101 @@ fn huge_duration_weight_and_tiny_pose_norm_give_finite_completion_costs() {
         },
     ) {
         assert!(p.cost.is_finite(), "cost {}", p.cost);
+    }
+}
+
+/// queries crash-a06c3528 (session 25): `placement_weight = f32::MAX`. Each jump's guide
+/// charge saturated to infinity, and giving it back when the path finished (`at_target -
+/// guided`) made the plan cost minus infinity. The weight is now at most 1e6; at that bound
+/// the same query's costs are finite and not negative.
+#[test]
+fn huge_placement_weight_is_refused_and_the_largest_gives_finite_costs() {
+    let seed = Blob::open(SEED).unwrap();
+    // The fuzzer's start and end poses (database frames turned and moved).
+    let start: [[f32; 3]; 17] = [
+        [1.4990234, 1.0612836, -0.7298167],
+        [0.5664514, 0.95859015, -0.7544732],
+        [0.46389493, 0.579183, -0.85983],
+        [0.36472327, 0.2122261, -0.9617132],
+        [0.68164736, 0.9632129, -0.68009835],
+        [0.7651298, 0.7120804, -0.365003],
+        [1.0369883, 0.60972726, -0.6263206],
+        [0.60368454, 1.1644592, -0.69191056],
+        [0.5874772, 1.2685423, -0.6529124],
+        [0.5867381, 1.3563465, -0.6286379],
+        [0.5793987, 1.4445478, -0.61084515],
+        [0.7442336, 1.3475264, -0.5767503],
+        [0.97728235, 1.290465, -0.5788466],
+        [0.9980359, 1.1955991, -0.42150554],
+        [0.4317335, 1.3433573, -0.6912364],
+        [0.29084206, 1.1613679, -0.5891551],
+        [0.30171338, 1.215735, -0.4028303],
+    ];
+    let end: [[f32; 3]; 17] = [
+        [0.3175208, 0.94047797, -0.38957584],
+        [0.28491277, 0.8566159, -0.3083567],
+        [0.33377784, 0.47482646, -0.17637712],
+        [0.22788537, 0.10784125, -0.271127],
+        [0.38625455, 0.8385786, -0.39910674],
+        [0.6523075, 0.5503222, -0.27489895],
+        [0.4396071, 0.23007512, -0.34474713],
+        [0.32797152, 1.0520483, -0.38523465],
+        [0.34137446, 1.16325, -0.37649524],
+        [0.35296386, 1.2532378, -0.3684134],
+        [0.36106178, 1.3416376, -0.35199308],
+        [0.46835542, 1.2361932, -0.49964023],
+        [0.36811438, 1.03126, -0.57404804],
+        [0.4035902, 0.8643867, -0.5027802],
+        [0.23660618, 1.2469418, -0.26096088],
+        [0.1736852, 1.0037787, -0.27864915],
+        [0.33412665, 0.92351836, -0.20377833],
+    ];
+    let o = CompletionOptions {
+        max_jumps: 12,
+        beam: 12,
+        start_candidates: 17,
+        end_candidates: 17,
+        candidate_pool: 17,
+        search: SearchMode::Exact,
+        speed_tolerance: 0.5566406,
+        min_segment: 1,
+        max_overlap: 0.5,
+        duration_weight: 0.0,
+        finished: 44,
+        slide_weight: 1.0,
+        placement_weight: f32::MAX,
+    };
+    let run = |o: CompletionOptions| {
+        let mut arena = vec![0u8; CompletionJob::arena_bytes(&seed, &o)];
+        let mut plans = vec![PathPlan::default(); 40];
+        CompletionJob {
+            blob: &seed,
+            start: &start,
+            end: &end,
+            frames: 32,
+            options: o,
+            out: &mut plans,
+        }
+        .run(&mut Arena::new(&mut arena))
+        .map(|n| plans[..n].to_vec())
+    };
+    let e = run(o).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("placement_weight must be in [0, 1e6]"),
+        "{e}"
+    );
+    let plans = run(CompletionOptions {
+        placement_weight: MAX_PLACEMENT_WEIGHT,
+        ..o
+    })
+    .unwrap();
+    assert!(
+        plans.iter().any(|p| p.jumps() > 0),
+        "the query jumps (charges a guide)"
+    );
+    for p in &plans {
+        assert!(p.cost.is_finite() && p.cost >= 0.0, "cost {}", p.cost);
     }
 }
 
