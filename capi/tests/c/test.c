@@ -380,6 +380,28 @@ int main(int argc, char **argv) {
   printf("blob: %zu bytes, %u frames, %u joints, %u nodes, %.0f fps\n", len,
          mograph_blob_frames(blob), mograph_blob_joints(blob), mograph_blob_nodes(blob),
          mograph_blob_fps(blob));
+  /* A character's pose as a query: a database frame as the source skeleton plays it
+     (rotations and translations), through mograph_source_pose, is that frame's pose. */
+  if (mograph_blob_source_joints(blob) > 0) {
+    size_t s = mograph_blob_source_joints(blob), slots = mograph_blob_translation_slots(blob);
+    float *rot = xmalloc(4 * s * sizeof(float)), *tr = xmalloc(3 * slots * sizeof(float));
+    float *pose = xmalloc(pose_len * sizeof(float)), *db = xmalloc(pose_len * sizeof(float));
+    float worst = 0;
+    for (uint32_t f = 0; f < mograph_blob_frames(blob); f += 97) {
+      OK(mograph_blob_frame_rotations(blob, f, rot, 4 * s, tr, 3 * slots));
+      OK(mograph_source_pose(blob, rot, 4 * s, tr, 3 * slots, f, pose, pose_len));
+      OK(mograph_blob_pose(blob, f, db, pose_len));
+      for (size_t i = 0; i < pose_len; i++) note(&worst, fabsf(pose[i] - db[i]));
+    }
+    CHECK(worst < 2e-3f, "source pose of stored frames %g m from their poses", worst);
+    MographStatus st = mograph_source_pose(blob, rot, 4 * s - 4, tr, 3 * slots, 0, pose, pose_len);
+    CHECK(st == MOGRAPH_STATUS_BAD_POSE, "source pose of too few rotations gave %d", (int)st);
+    st = mograph_blob_frame_rotations(blob, mograph_blob_frames(blob), rot, 4 * s, NULL, 0);
+    CHECK(st == MOGRAPH_STATUS_OUT_OF_RANGE, "rotations past the last frame gave %d", (int)st);
+    printf("source pose: stored frames within %g m of their poses\n", worst);
+    free(rot); free(tr); free(pose); free(db);
+  }
+
   expect_word("tolerance");
   tol_distance = read_f();
   tol_cost = read_f();
