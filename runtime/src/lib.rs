@@ -24,9 +24,8 @@
 //! use mograph_runtime::{Arena, Blob, Error};
 //!
 //! # fn main() -> Result<(), Error> {
-//! # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/golden/cmu30.mgb");
-//! let bytes: Vec<u8> = std::fs::read(path).expect("a blob"); // or flash, or include_bytes!
-//! let blob = Blob::open(&bytes)?; // checks every section once; borrows, never copies
+//! let bytes: &[u8] = include_bytes!("../../tests/golden/cmu30.mgb"); // or flash, or a file
+//! let blob = Blob::open(bytes)?; // checks every section once; borrows, never copies
 //! let j = blob.joints();
 //!
 //! let mut start = [[0.0f32; 3]; MAX_JOINTS];
@@ -121,9 +120,8 @@
 //! use mograph_runtime::{Arena, Blob, Error};
 //!
 //! # fn main() -> Result<(), Error> {
-//! # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/golden/cmu30.mgb");
-//! # let bytes = std::fs::read(path).expect("a blob");
-//! let blob = Blob::open(&bytes)?;
+//! # let bytes: &[u8] = include_bytes!("../../tests/golden/cmu30.mgb");
+//! let blob = Blob::open(bytes)?;
 //! let rot = blob.rotations().expect("built with rotations");
 //! let (s, slots, j) = (rot.joints(), rot.translation_slots(), blob.joints());
 //!
