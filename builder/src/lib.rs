@@ -12,7 +12,6 @@ pub mod eval;
 pub mod gltf_out;
 pub mod graph;
 pub mod index;
-pub mod ingest;
 pub mod output;
 pub mod pipeline;
 pub mod progress;
@@ -20,3 +19,6 @@ pub mod query;
 pub mod render;
 pub mod rotations;
 pub mod transition;
+
+/// The mocap readers (`builder/ingest/`, the `mograph-ingest` crate).
+pub use mograph_ingest as ingest;

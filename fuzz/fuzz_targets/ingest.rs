@@ -12,7 +12,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use mograph::ingest::{self, JointMap, LoadOptions, Motion};
+use mograph_ingest::{self as ingest, JointMap, LoadOptions, Motion};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 

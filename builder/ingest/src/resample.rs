@@ -130,7 +130,7 @@ pub fn resample(m: &Motion, fps: f32) -> Motion {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::{Family, Skeleton};
+    use crate::{Family, Skeleton};
     use std::path::PathBuf;
 
     #[test]

@@ -425,8 +425,8 @@ fn most_common_duration(frames: &[Vec<f64>]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::bvh::tests::bone_length_drift;
-    use crate::ingest::{bundled_data, load_bytes, load_file, test_data};
+    use crate::bvh::tests::bone_length_drift;
+    use crate::{bundled_data, load_bytes, load_file, test_data};
 
     #[test]
     fn clips_frame_counts_and_rates() {

@@ -316,7 +316,7 @@ fn own(names: &[&str]) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::{load_bytes, load_file, test_data};
+    use crate::{load_bytes, load_file, test_data};
 
     #[test]
     fn cmu_walking() {
@@ -337,7 +337,7 @@ mod tests {
         assert!((0.8..1.1).contains(&hips), "hips {hips}");
         assert!(head > hips + 0.4, "head {head} hips {hips}");
         assert!(lank.min(rank) < 0.2, "ankles {lank} {rank}");
-        assert!(crate::ingest::bvh::tests::bone_length_drift(&m, &[]) < 1e-3);
+        assert!(crate::bvh::tests::bone_length_drift(&m, &[]) < 1e-3);
     }
 
     #[test]
@@ -386,7 +386,7 @@ mod tests {
             return;
         };
         let p = dir.join("train/walking/walking_1.txt"); // not read; names the skeleton search
-        let real = crate::ingest::read_bytes(&dir.join("train/walking/walking_1.txt.gz")).unwrap();
+        let real = crate::read_bytes(&dir.join("train/walking/walking_1.txt.gz")).unwrap();
         let text = String::from_utf8_lossy(&real);
         let lines: Vec<&str> = text.lines().take(3).collect();
         let opts = LoadOptions::default();

@@ -476,7 +476,7 @@ pub fn to_canonical(m: &Motion) -> Result<Motion, IngestError> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::ingest::{load_file, test_data, LoadOptions};
+    use crate::{load_file, test_data, LoadOptions};
 
     fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
         ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
@@ -624,12 +624,12 @@ pub(crate) mod tests {
     pub(crate) fn load_rig(
         text: &str,
         map: Option<JointMap>,
-    ) -> Result<Motion, crate::ingest::IngestError> {
+    ) -> Result<Motion, crate::IngestError> {
         let opts = LoadOptions {
             joint_map: map.map(std::sync::Arc::new),
             ..Default::default()
         };
-        crate::ingest::load_bytes(std::path::Path::new("rig.bvh"), text.as_bytes(), &opts)
+        crate::load_bytes(std::path::Path::new("rig.bvh"), text.as_bytes(), &opts)
     }
 
     /// The canonical pose of the standing rig: every joint where its source joint stands.

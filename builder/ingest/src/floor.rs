@@ -79,7 +79,7 @@ pub fn to_canonical_at(source: &mut Motion, height: f32) -> Result<Motion, Inges
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::{Family, Skeleton};
+    use crate::{Family, Skeleton};
     use std::path::PathBuf;
 
     /// A canonical take of `frames` frames: every joint at height `y(f, joint)`.

@@ -143,7 +143,7 @@ pub fn scan_with_progress(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::test_data;
+    use crate::test_data;
 
     #[test]
     fn bandai_dataset_1() {
@@ -219,19 +219,19 @@ mod tests {
         let Some(root) = test_data("") else { return };
         let s = scan(&[root], &LoadOptions::default());
         assert!(s.errors.is_empty(), "{:?}", s.errors);
-        let frames = |f: crate::ingest::Family| -> usize {
+        let frames = |f: crate::Family| -> usize {
             s.motions
                 .iter()
                 .filter(|m| m.family == f)
                 .map(Motion::frames)
                 .sum()
         };
-        use crate::ingest::Family::*;
+        use crate::Family::*;
         assert_eq!(frames(BandaiNamco), 131_506);
         assert_eq!(frames(CmuBvhMax) + frames(CmuBvhMb), 4_571);
         assert_eq!(frames(CmuExpmap38), 33_794);
         for m in &s.motions {
-            crate::ingest::to_canonical(m).unwrap();
+            crate::to_canonical(m).unwrap();
         }
     }
 }

@@ -183,8 +183,8 @@ pub fn template(skel: &Skeleton, source: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::canonical::tests::{check_standing_rig, load_rig, rig_bvh, RIG, UNREAL};
-    use crate::ingest::canonical::{to_canonical, JointMap};
+    use crate::canonical::tests::{check_standing_rig, load_rig, rig_bvh, RIG, UNREAL};
+    use crate::canonical::{to_canonical, JointMap};
 
     /// The draft of a rig's names, filled in completely, maps the standing rig joint for
     /// joint where the hand-written tables do.

@@ -445,7 +445,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Motion, IngestError> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::ingest::{load_bytes, load_file, test_data, LoadOptions};
+    use crate::{load_bytes, load_file, test_data, LoadOptions};
 
     fn joint(m: &Motion, name: &str) -> usize {
         m.skeleton.names.iter().position(|n| n == name).expect(name)
@@ -677,10 +677,10 @@ pub(crate) mod tests {
         enc.write_all(bvh("2", "0.008333", &[ROW, ROW]).as_bytes())
             .unwrap();
         let gz = enc.finish().unwrap();
-        let ok = crate::ingest::decompress(Path::new("t.bvh.gz"), gz.clone()).unwrap();
+        let ok = crate::decompress(Path::new("t.bvh.gz"), gz.clone()).unwrap();
         assert!(ok.starts_with(b"HIERARCHY"));
         let cut = gz[..gz.len() / 2].to_vec();
-        let e = crate::ingest::decompress(Path::new("t.bvh.gz"), cut).unwrap_err();
+        let e = crate::decompress(Path::new("t.bvh.gz"), cut).unwrap_err();
         assert_eq!(e.kind, IngestErrorKind::Gzip);
         // The magic bytes decide, not the extension.
         let dir = tempfile::tempdir().unwrap();

@@ -1,4 +1,8 @@
-//! Ingestion: motion files on disk -> [`Motion`] (joint positions in metres, Y up).
+//! # mograph-ingest
+//!
+//! Ingestion, the first step of mograph's builder: motion files on disk -> [`Motion`]
+//! (joint positions in metres, Y up), then onto the canonical 17 joints ([`canonical`]) and
+//! one floor ([`floor`]). The builder re-exports it as `mograph::ingest`.
 //!
 //! Formats are recognized by content, not extension (see [`detect`]).
 //! Every parser returns [`IngestError`] naming the file and, for text formats, the line.
@@ -385,7 +389,7 @@ fn check_finite(path: &Path, m: &Motion) -> Result<(), IngestError> {
 #[cfg(test)]
 pub(crate) fn test_data(sub: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/data")
+        .join("../../../shared/data")
         .join(sub);
     let p = if p.exists() {
         p
@@ -405,7 +409,7 @@ pub(crate) fn test_data(sub: &str) -> Option<PathBuf> {
 #[cfg(test)]
 pub(crate) fn bundled_data(sub: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../data")
+        .join("../../data")
         .join(sub)
 }
 
