@@ -135,14 +135,10 @@ fn chain_pose(
             continue;
         }
         let parent = i.checked_sub(1)?;
-        let offset = match sk.animated_slot(j) {
-            Some(k) => *tr.get(k.checked_add(1)?)?,
-            None => sk.offset_in(set, j)?,
-        };
-        let (gp, pp) = (*p.global.get(parent)?, *p.pos.get(parent)?);
-        let d = quat::rotate(gp, offset);
-        *p.global.get_mut(i)? = quat::normalize(quat::mul(gp, local));
-        *p.pos.get_mut(i)? = [pp[0] + d[0], pp[1] + d[1], pp[2] + d[2]];
+        let placed = (*p.global.get(parent)?, *p.pos.get(parent)?);
+        let (g, q) = super::fk_step(sk, set, j, placed, local, tr)?;
+        *p.global.get_mut(i)? = g;
+        *p.pos.get_mut(i)? = q;
     }
     Some(p)
 }

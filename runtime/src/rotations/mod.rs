@@ -44,7 +44,7 @@ mod source_pose;
 pub use source_pose::SourcePoseJob;
 
 use crate::arena::{Arena, ArenaPlan};
-use crate::blob::{Blob, RotationsView, MAX_JOINTS};
+use crate::blob::{Blob, RotationsView, SourceSkeleton, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::align;
 use crate::restore::segments::{bridging_net, next_frame, smoothstep, SegmentWalk};
@@ -82,6 +82,30 @@ pub struct RotationRestoreJob<'b, 'q, 'o> {
 #[inline]
 fn at(i: usize, j: usize, q: usize) -> usize {
     i.saturating_mul(j).saturating_add(q)
+}
+
+/// One step of forward kinematics on the source skeleton: joint `j`'s global rotation and
+/// position from its parent's (`parent`) and its local rotation. The bone is `j`'s animated
+/// translation (slot `1 + i` of `tr`) when it has one, else its rest offset in set `set`.
+/// `SourcePoseJob` walks the whole skeleton with it, the foot lock one leg chain.
+fn fk_step(
+    sk: &SourceSkeleton,
+    set: usize,
+    j: usize,
+    parent: (Quat, [f32; 3]),
+    local: Quat,
+    tr: &[[f32; 3]],
+) -> Option<(Quat, [f32; 3])> {
+    let offset = match sk.animated_slot(j) {
+        Some(k) => *tr.get(k.checked_add(1)?)?,
+        None => sk.offset_in(set, j)?,
+    };
+    let (gp, pp) = parent;
+    let d = quat::rotate(gp, offset);
+    Some((
+        quat::normalize(quat::mul(gp, local)),
+        [pp[0] + d[0], pp[1] + d[1], pp[2] + d[2]],
+    ))
 }
 
 fn check_rotations(r: &[Quat], joints: usize) -> Result<(), Error> {

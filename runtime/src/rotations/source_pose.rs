@@ -15,8 +15,8 @@
 //! [`PredictionJob`]: crate::search::PredictionJob
 //! [`PoseSearchJob`]: crate::search::PoseSearchJob
 
-use super::check_rotations;
 use super::quat::{self, Quat};
+use super::{check_rotations, fk_step};
 use crate::blob::{Blob, SourceSkeleton, MAX_JOINTS};
 use crate::error::Error;
 use crate::pose::MAX_COORD;
@@ -100,19 +100,11 @@ impl SourcePoseJob<'_, '_, '_> {
             let (g, p) = match sk.parent(j) {
                 // The blob guarantees parent < j, so the parent is already placed.
                 Some(parent) => {
-                    let offset = match sk.animated_slot(j) {
-                        Some(k) => *self.translations.get(k.saturating_add(1)).ok_or(bad)?,
-                        None => sk.offset_in(self.offset_set, j).ok_or(bad)?,
-                    };
-                    let (gp, pp) = (
+                    let placed = (
                         *global.get(parent).ok_or(bad)?,
                         *pos.get(parent).ok_or(bad)?,
                     );
-                    let d = quat::rotate(gp, offset);
-                    (
-                        quat::normalize(quat::mul(gp, local)),
-                        [pp[0] + d[0], pp[1] + d[1], pp[2] + d[2]],
-                    )
+                    fk_step(sk, self.offset_set, j, placed, local, self.translations).ok_or(bad)?
                 }
                 None => (local, *self.translations.first().ok_or(bad)?),
             };
