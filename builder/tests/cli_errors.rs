@@ -482,6 +482,19 @@ fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
     assert_eq!(q["options"]["observed"], 4, "{q}");
     assert_eq!(q["options"]["max_jumps"], 2, "{q}");
     assert_eq!(q["restore"]["knee_rate"], 2.0, "{q}");
+    assert_eq!(q["options"]["spread_pool"], 8, "the runtime's default: {q}");
+    assert_eq!(
+        q["options"]["max_overlap"], 0.5,
+        "the runtime's default: {q}"
+    );
+    let q = recorded("predict", &["--spread-pool", "0", "--max-overlap", "0.25"]);
+    assert_eq!(q["options"]["spread_pool"], 0, "{q}");
+    assert_eq!(q["options"]["max_overlap"], 0.25, "{q}");
+    for bad in [&["--max-overlap", "1.5"][..], &["--max-overlap", "-0.1"]] {
+        let e = fails_cleanly(&strs(&query("predict", bad)));
+        assert!(e.contains("max_overlap must be in [0, 1]"), "{bad:?}: {e}");
+        assert!(!Path::new(&out).exists(), "{bad:?} wrote {out}");
+    }
     // Values the runtime refuses: one clear line, nothing written. Negative values are
     // taken as values (not as unknown flags), so the message names the option.
     for bad in [

@@ -1,6 +1,6 @@
 //! `mograph eval prediction|completion|pose-search`: the paper's tables on held-out data.
 
-use crate::cli::FootLockArgs;
+use crate::cli::{DiversityArgs, FootLockArgs};
 use crate::eval::completion::{self, CompletionProtocol};
 use crate::eval::pose_search::{self, PoseSearchProtocol};
 use crate::eval::prediction::{self, PredictionProtocol};
@@ -111,6 +111,10 @@ pub struct EvalArgs {
     /// (`CompletionOptions::placement_weight`; default: the CLI's with `--place-end`, else 0).
     #[arg(long)]
     pub placement_weight: Option<f32>,
+    /// Prediction: how far apart the graph's K futures are picked (the search's diversity
+    /// pass; the runtime's defaults unless given).
+    #[command(flatten)]
+    pub diversity: DiversityArgs,
     /// Completion and prediction: the foot lock of the graph's results (`--no-foot-lock`
     /// for the before/after comparison of issue 6).
     // Last: clap lists the flattened flags under their own heading.
@@ -294,6 +298,7 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
                     train_stride: a.train_stride,
                     max_jumps: 6,
                     sweep_jumps: a.jumps.clone(),
+                    search: a.diversity.apply(Default::default()),
                     restore: a.restore_options(),
                 },
             )

@@ -13,6 +13,7 @@ pub mod search;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use mograph_runtime::restore::{RestoreOptions, Transition};
+use mograph_runtime::search::PredictionOptions;
 
 /// `--transition`: how a result's jumps are bridged.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -77,6 +78,33 @@ impl FootLockArgs {
             lock_blend: self.lock_blend.unwrap_or(base.lock_blend),
             lock_radius: self.lock_radius.unwrap_or(base.lock_radius),
             knee_rate: self.knee_rate.unwrap_or(base.knee_rate),
+            ..base
+        }
+    }
+}
+
+/// The prediction diversity pass's flags, shared by `predict` and `eval prediction`. Unset
+/// values keep the runtime's defaults (`PredictionOptions`), which check them.
+#[derive(Args, Clone, Debug, Default)]
+#[command(next_help_heading = "Prediction diversity")]
+pub struct DiversityArgs {
+    /// The diversity pass pools this many times K of each jump level's cheapest futures
+    /// and picks the K farthest apart; 0: the K cheapest that do not overlap (less spread,
+    /// closer to the search's own ranking; default 8).
+    #[arg(long, value_name = "N")]
+    pub spread_pool: Option<u16>,
+    /// Futures sharing more than this fraction of frames with a picked one are passed over
+    /// while others are left (default 0.5).
+    #[arg(long, value_name = "FRACTION", allow_hyphen_values = true)]
+    pub max_overlap: Option<f32>,
+}
+
+impl DiversityArgs {
+    /// `base` with these flags applied.
+    pub fn apply(&self, base: PredictionOptions) -> PredictionOptions {
+        PredictionOptions {
+            spread_pool: self.spread_pool.unwrap_or(base.spread_pool),
+            max_overlap: self.max_overlap.unwrap_or(base.max_overlap),
             ..base
         }
     }

@@ -2,7 +2,7 @@
 
 use crate::cli::complete::frames_for;
 use crate::cli::inspect::read_blob;
-use crate::cli::RestoreArgs;
+use crate::cli::{DiversityArgs, RestoreArgs};
 use crate::output::{self, QueryJson, SearchOptionsJson};
 use crate::query::{self, FrameRef};
 use clap::Args;
@@ -42,6 +42,9 @@ pub struct PredictArgs {
     /// `--joint-map` the graph was built with).
     #[arg(long, value_name = "FILE")]
     pub joint_map: Option<PathBuf>,
+    /// How far apart the K futures are picked.
+    #[command(flatten)]
+    pub diversity: DiversityArgs,
     /// How results are restored (transition, foot lock).
     // Last: clap lists the flattened flags under their own heading.
     #[command(flatten)]
@@ -61,7 +64,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
     let horizon = frames_for(a.seconds, blob.fps())? - 1;
     let map = query::read_joint_map(a.joint_map.as_deref())?;
     let history = query::load_frames(&a.history, &blob, a.observed, map.as_ref())?;
-    let options = PredictionOptions {
+    let options = a.diversity.apply(PredictionOptions {
         max_jumps: a.jumps,
         search: if a.exact || blob.index().is_none() {
             SearchMode::Exact
@@ -69,7 +72,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
             PredictionOptions::default().search
         },
         ..Default::default()
-    };
+    });
     // The last observed frame's rotations, when its file is on the blob's source skeleton.
     let last_rot = query::load_rotations(&blob, &a.history);
     let restore = a.restore.options();

@@ -382,6 +382,7 @@ mod tests {
                 train_stride: 15,
                 max_jumps: 4,
                 sweep_jumps: vec![0, 2],
+                search: Default::default(),
                 restore: Default::default(),
             },
         )

@@ -31,6 +31,9 @@ pub struct PredictionProtocol {
     /// More jump limits to run the graph search with (APD and ADE as J varies, reported
     /// under `graph.jumps.J`); empty for the table alone.
     pub sweep_jumps: Vec<u8>,
+    /// Search options of the graph's futures but the jump limit (the diversity pass's
+    /// `spread_pool` and `max_overlap`; `PredictionOptions::default()` for the tables).
+    pub search: PredictionOptions,
     /// Restore options of the graph's futures (foot locking on or off, etc.).
     pub restore: mograph_runtime::restore::RestoreOptions,
 }
@@ -150,7 +153,7 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
             for &jumps in &sweep {
                 let options = PredictionOptions {
                     max_jumps: jumps,
-                    ..Default::default()
+                    ..p.search
                 };
                 let futures = query::predict(&blob, hist, f as u32, k, options, p.restore)?;
                 let samples: Vec<Vec<f32>> = futures
@@ -268,6 +271,8 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
     report.note("train_windows", train_starts.len());
     report.note("graph_windows_with_no_future", starts.len() - g_counted);
     report.note("max_jumps", p.max_jumps);
+    report.note("spread_pool", p.search.spread_pool);
+    report.note("max_overlap", p.search.max_overlap);
     report.markdown = format!(
         "{} test windows (of {} with stride H = {h}; H = {h}, F = {f} at {} fps), K = {k}; root-relative metres, root dropped; MM ground truth: last history pose within {} (mean group size {:.1}); graph returned {:.1} futures per window on average (of {k}); nearest neighbour retrieves from {} training windows.\n\n{md}",
         starts.len(),
@@ -278,6 +283,13 @@ pub fn evaluate(data: &EvalData, p: &PredictionProtocol) -> anyhow::Result<Repor
         mean_returned,
         train_starts.len()
     );
+    let d = PredictionOptions::default();
+    if (p.search.spread_pool, p.search.max_overlap) != (d.spread_pool, d.max_overlap) {
+        report.markdown = format!(
+            "Graph search with a diversity pass other than the default: `spread_pool` {} (default {}), `max_overlap` {} (default {}).\n\n{}",
+            p.search.spread_pool, d.spread_pool, p.search.max_overlap, d.max_overlap, report.markdown
+        );
+    }
     if let Some(c) = &data.curve {
         c.note(&mut report);
         report.curve = Some(c.clone());
