@@ -42,13 +42,14 @@ pub struct PredictArgs {
     /// `--joint-map` the graph was built with).
     #[arg(long, value_name = "FILE")]
     pub joint_map: Option<PathBuf>,
-    /// How far apart the K futures are picked.
-    #[command(flatten)]
-    pub diversity: DiversityArgs,
     /// How results are restored (transition, foot lock).
-    // Last: clap lists the flattened flags under their own heading.
     #[command(flatten)]
     pub restore: RestoreArgs,
+    /// How far apart the K futures are picked.
+    // Last: clap lists the flattened flags under their own heading, and a heading holds
+    // every flag after it.
+    #[command(flatten)]
+    pub diversity: DiversityArgs,
 }
 
 /// Runs `mograph predict`.
