@@ -4,7 +4,7 @@
 
 /// Fingerprint of the header's declarations (comments and spacing left out) for each
 /// `MOGRAPH_ABI_VERSION`. A change to a struct or an export changes it: raise
-/// `MOGRAPH_ABI_VERSION` in `src/lib.rs` and add the new pair here.
+/// `MOGRAPH_ABI_VERSION` in `src/status.rs` and add the new pair here.
 const ABI_FINGERPRINTS: &[(u32, u64)] = &[
     (1, 0x0dd0_785d_f969_a1fb),
     (2, 0xa8f6_dffb_f9ea_2896),
@@ -83,7 +83,7 @@ fn abi_version_names_these_declarations() {
         known,
         Some(got),
         "the header's declarations have fingerprint {got:#018x}; if a struct or an export \
-         changed, raise MOGRAPH_ABI_VERSION in capi/src/lib.rs and add ({next}, {got:#018x}) \
+         changed, raise MOGRAPH_ABI_VERSION in capi/src/status.rs and add ({next}, {got:#018x}) \
          to ABI_FINGERPRINTS in capi/tests/header.rs",
         next = version + 1
     );

@@ -428,7 +428,7 @@ static class GoldenTest
         Check(Native.mograph_abi_version() == Native.AbiVersion, "ABI version");
 
         // The structs as the header lays them out (sizes in the header's comments and
-        // capi/src/lib.rs; the C test uses sizeof on the header itself).
+        // capi/src/; the C test uses sizeof on the header itself).
         Check(Marshal.SizeOf(typeof(Take)) == 16, "Take size");
         Check(Marshal.SizeOf(typeof(SearchMode)) == 12, "SearchMode size");
         Check(Marshal.SizeOf(typeof(PoseMatch)) == 8, "PoseMatch size");
