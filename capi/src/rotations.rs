@@ -110,7 +110,11 @@ pub unsafe extern "C" fn mograph_blob_frame_rotations(
                 .get_mut(..n.saturating_mul(4))
                 .ok_or(MographStatus::OutputTooSmall)?;
             for (j, o) in out.chunks_exact_mut(4).enumerate() {
-                o.copy_from_slice(&r.rotation(f, j).ok_or(MographStatus::OutOfRange)?);
+                let q = r.rotation(f, j).ok_or(MographStatus::OutOfRange)?;
+                // Not `copy_from_slice`, whose length check would be a panic path.
+                if let Ok(o) = <&mut [f32; 4]>::try_from(o) {
+                    *o = q;
+                }
             }
         }
         if !translations.is_null() {
