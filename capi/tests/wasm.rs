@@ -633,3 +633,33 @@ fn wasm_module_refuses_corrupted_blobs_with_an_error_code() {
         Some(17)
     );
 }
+
+/// Every Rust panic site the optimizer keeps stores its `Location` (file, line, column) in
+/// the module's data, so a file name of this project in the module is a panic path in its
+/// code that the compiler could not prove unreachable (a `copy_from_slice` length check, a
+/// `chunks_exact` zero-size check, ...). The module is stripped (no names or debug info),
+/// so nothing else puts file names there. What remains comes from dependencies: core's sort
+/// and slice iterators, crc32fast, libm and postcard (BENCHMARKS.md, *Sizes*).
+#[test]
+fn wasm_module_holds_no_panic_location_in_the_projects_code() {
+    let module = std::fs::read(wasm_path()).expect("the .wasm (scripts/build-wasm)");
+    let mut found = Vec::new();
+    for dir in ["runtime/src/", "capi/src/"] {
+        let pat = dir.as_bytes();
+        for at in
+            (0..module.len().saturating_sub(pat.len())).filter(|&i| module[i..].starts_with(pat))
+        {
+            let name: Vec<u8> = module[at..]
+                .iter()
+                .take_while(|b| b.is_ascii_alphanumeric() || b"/_.".contains(b))
+                .copied()
+                .collect();
+            found.push(String::from_utf8_lossy(&name).into_owned());
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "panic locations in the module (find them with the line and column that follow each \
+         name in the data section; replace the check with one the compiler can remove): {found:?}"
+    );
+}

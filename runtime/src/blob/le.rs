@@ -20,9 +20,12 @@ macro_rules! le_scalar {
             const SIZE: usize = core::mem::size_of::<$t>();
             #[inline]
             fn read(bytes: &[u8]) -> Self {
-                let mut b = [0u8; core::mem::size_of::<$t>()];
-                b.copy_from_slice(bytes);
-                <$t>::from_le_bytes(b)
+                // Callers hand in exactly SIZE bytes; anything else reads as 0 rather
+                // than through `copy_from_slice`'s length check, a panic path.
+                match <[u8; core::mem::size_of::<$t>()]>::try_from(bytes) {
+                    Ok(b) => <$t>::from_le_bytes(b),
+                    Err(_) => 0 as $t,
+                }
             }
         }
     )*};

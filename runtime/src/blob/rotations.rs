@@ -501,8 +501,7 @@ impl<'a> RotationsView<'a> {
         }
         let a = i.checked_mul(ROTATION_BYTES)?;
         let b = self.codes.get(a..a.checked_add(ROTATION_BYTES)?)?;
-        let mut c = [0u8; ROTATION_BYTES];
-        c.copy_from_slice(b);
+        let c: [u8; ROTATION_BYTES] = b.try_into().ok()?;
         Some(decode_quat(c))
     }
 

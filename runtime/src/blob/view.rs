@@ -151,7 +151,7 @@ impl<'a> IndexView<'a> {
             .slice(start.saturating_mul(w), end.saturating_mul(w))
             .map(|s| s.as_bytes())
             .unwrap_or(&[]);
-        bytes.chunks_exact(w.saturating_mul(8)).map(|b| {
+        bytes.chunks_exact(w.saturating_mul(8).max(1)).map(|b| {
             let mut c: Code = [0; MAX_CODE_WORDS];
             for (slot, word) in c.iter_mut().zip(b.chunks_exact(8)) {
                 *slot = u64::read(word);

@@ -310,12 +310,17 @@ impl RestoreJob<'_, '_, '_> {
                     let src = clip
                         .get(from..from.saturating_add(win.len()))
                         .ok_or(Error::BadOption { what: "frame" })?;
-                    win.copy_from_slice(src);
+                    // Zips, not `copy_from_slice`: no length check left to panic.
+                    for (d, s) in win.iter_mut().zip(src) {
+                        *d = *s;
+                    }
                     net.fill(win, j, &mut Arena::new(&mut *scratch))?;
                     let gap = c.saturating_mul(j)..c.saturating_add(m).saturating_mul(j);
                     let dst = from.saturating_add(gap.start)..from.saturating_add(gap.end);
                     if let (Some(d), Some(s)) = (clip.get_mut(dst), win.get(gap)) {
-                        d.copy_from_slice(s);
+                        for (d, s) in d.iter_mut().zip(s) {
+                            *d = *s;
+                        }
                     }
                 }
                 k = k.saturating_add(seg.len() as usize);

@@ -365,6 +365,13 @@ impl<'a> TransitionNet<'a> {
             });
         }
         let (n, t, l, c, m) = (s.nodes(), s.window(), s.dct_keep, s.context, s.missing);
+        // No shape that passes `Blob::open` has a zero here; the check lets the compiler
+        // drop `chunks_exact`'s zero-size panic from the loops below.
+        if joints == 0 || n == 0 || t == 0 || l == 0 {
+            return Err(Error::BadOption {
+                what: "transition network shape",
+            });
+        }
         if window.len() != t * joints {
             return Err(Error::BadPose {
                 what: "window is not (2 * context + missing) frames",
@@ -487,6 +494,11 @@ fn tanh_all(v: &mut [f32], len: usize) {
 /// once per node; the sums are the same.
 fn graph_conv(layer: &Layer, n: usize, buf: &mut [f32], hw: &mut [f32]) {
     let (fin, fout) = (layer.fin, layer.fout);
+    // Never zero for a network that passed `Blob::open`; checked so that `chunks_exact`
+    // has no zero-size panic left below.
+    if n == 0 || fout == 0 {
+        return;
+    }
     let (Some(input), Some(hw)) = (buf.get(..n * fin), hw.get_mut(..n * fout)) else {
         return;
     };
