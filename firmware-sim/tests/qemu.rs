@@ -976,3 +976,33 @@ fn firmware_with_too_small_an_arena_says_so_and_fails() {
     assert!(r.stdout.lines().any(|l| l == "END error"));
     assert!(!r.stdout.contains("PANIC") && !r.stdout.contains("HARDFAULT"));
 }
+
+/// The firmware's side of `capi/tests/wasm.rs`'s check: every panic site the optimizer
+/// keeps stores its `Location`, file name included, in `.rodata`, so the runtime's file
+/// names there are panic paths in its code (listed with the line and column that follow
+/// each name's address in the section). Only `.rodata` is read, since the debug info names
+/// every file, and only the runtime's files count: the harness in `firmware-sim/src`
+/// indexes its own fixed buffers.
+#[test]
+fn firmware_rodata_holds_no_panic_location_in_runtime_code() {
+    let elf = std::fs::read(elf_path()).unwrap();
+    let f = object::File::parse(&*elf).unwrap();
+    let ro = f.section_by_name(".rodata").expect(".rodata");
+    let bytes = ro.data().unwrap();
+    let pat = b"runtime/src/";
+    let found: Vec<String> = (0..bytes.len().saturating_sub(pat.len()))
+        .filter(|&i| bytes[i..].starts_with(pat))
+        .map(|i| {
+            let name: Vec<u8> = bytes[i..]
+                .iter()
+                .take_while(|b| b.is_ascii_alphanumeric() || b"/_.".contains(b))
+                .copied()
+                .collect();
+            String::from_utf8_lossy(&name).into_owned()
+        })
+        .collect();
+    assert!(
+        found.is_empty(),
+        "panic locations in the firmware's .rodata: {found:?}"
+    );
+}

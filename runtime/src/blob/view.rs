@@ -3,7 +3,7 @@
 use super::{
     code_mask, code_words, edge_kind,
     header::{Header, SectionKind as K},
-    le::{LeScalar, LeSlice},
+    le::LeSlice,
     legs::Legs,
     rotations::RotationsView,
     validate::{read_header, required, section},
@@ -146,17 +146,19 @@ impl<'a> IndexView<'a> {
     /// The codes of members `start..end` (empty when out of range).
     pub fn codes_in(&self, start: usize, end: usize) -> impl Iterator<Item = Code> + 'a {
         let w = self.words.clamp(1, MAX_CODE_WORDS);
-        let bytes = self
+        let mut words = self
             .codes
             .slice(start.saturating_mul(w), end.saturating_mul(w))
-            .map(|s| s.as_bytes())
-            .unwrap_or(&[]);
-        bytes.chunks_exact(w.saturating_mul(8).max(1)).map(|b| {
+            .unwrap_or(LeSlice::empty())
+            .iter();
+        // `w` words at a time, without `chunks_exact(8 * w)`: its zero-size check keeps a
+        // panic site wherever the compiler does not inline it (the Cortex-M build).
+        core::iter::from_fn(move || {
             let mut c: Code = [0; MAX_CODE_WORDS];
-            for (slot, word) in c.iter_mut().zip(b.chunks_exact(8)) {
-                *slot = u64::read(word);
+            for slot in c.iter_mut().take(w) {
+                *slot = words.next()?;
             }
-            c
+            Some(c)
         })
     }
 
