@@ -79,7 +79,7 @@ impl Out {
     }
     fn flush(&mut self) {
         if let Some(h) = self.host.as_mut() {
-            let _ = h.write_all(&self.buf[..self.len]);
+            let _ = h.write_all(self.buf.get(..self.len).unwrap_or(&[]));
         }
         self.len = 0;
     }
@@ -91,8 +91,10 @@ impl Write for Out {
             if self.len == self.buf.len() {
                 self.flush();
             }
-            self.buf[self.len] = b;
-            self.len += 1;
+            if let Some(slot) = self.buf.get_mut(self.len) {
+                *slot = b;
+                self.len += 1;
+            }
             if b == b'\n' {
                 self.flush();
             }
@@ -183,7 +185,10 @@ fn finish(out: &mut Out, ok: bool) -> ! {
 fn main() -> ! {
     paint_stack();
     let mut out = Out::new();
-    let mut cp = cortex_m::Peripherals::take().unwrap();
+    // Taken once, at boot: `None` would mean a second call.
+    let Some(mut cp) = cortex_m::Peripherals::take() else {
+        finish(&mut out, false)
+    };
 
     // DWT cycle counter: QEMU does not model it (reads stay 0), so probe before use.
     cp.DCB.enable_trace();

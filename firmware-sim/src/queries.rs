@@ -164,7 +164,7 @@ pub fn pose(blob: &Blob, f: u32, variant: u32, out: &mut [[f32; 3]]) -> Option<(
 pub fn history(blob: &Blob, last: u32, variant: u32, out: &mut [[f32; 3]]) -> Option<()> {
     let j = blob.joints();
     let seq = blob.sequence_of_frame(last)?;
-    let n = out.len() / j;
+    let n = out.len().checked_div(j)?;
     for k in 0..n {
         let back = (n - 1 - k) as u32;
         let f = last.saturating_sub(back).max(seq.first_frame);

@@ -138,12 +138,19 @@ pub(crate) fn bad_frame() -> Failure {
     }
 }
 
+/// The blob's joint count, which `Blob::open` keeps within `MAX_JOINTS`, the length of
+/// the fixed pose buffers below; the `min` says so to the compiler, so slicing a buffer
+/// to it leaves no panic path in the firmware.
+fn pose_joints(blob: &Blob) -> usize {
+    blob.joints().min(MAX_JOINTS)
+}
+
 fn searches<W: Write, C: Clock>(
     cx: &mut Ctx<W, C>,
     blob: &Blob,
     arena: &mut [u8],
 ) -> Result<(), Failure> {
-    let j = blob.joints();
+    let j = pose_joints(blob);
     let mut pose = [[0.0f32; 3]; MAX_JOINTS];
     for (q, sq) in SEARCHES.iter().enumerate() {
         let f = queries::frame(blob, sq.at).ok_or_else(bad_frame)?;
@@ -343,7 +350,7 @@ fn rotations<W: Write, C: Clock>(
         .and_then(|seg| blob.rest_offset_set(seg.first))
         .unwrap_or(0);
     let mut pose = [[0.0f32; 3]; MAX_JOINTS];
-    let j = blob.joints();
+    let j = pose_joints(blob);
     for &f in samples {
         let (Some(rotations), Some(translations)) = (
             quats.get(f * s..(f + 1) * s),
@@ -374,7 +381,7 @@ fn completions<W: Write, C: Clock>(
     blob: &Blob,
     arena: &mut [u8],
 ) -> Result<(), Failure> {
-    let j = blob.joints();
+    let j = pose_joints(blob);
     let options = config::completion_options();
     // Restore runs with the default `Transition::Auto`: the blob's network when it has one.
     let how = if blob.transition_net().is_some() {
@@ -442,7 +449,7 @@ fn predictions<W: Write, C: Clock>(
     blob: &Blob,
     arena: &mut [u8],
 ) -> Result<(), Failure> {
-    let j = blob.joints();
+    let j = pose_joints(blob);
     let options = config::prediction_options();
     let mut last = [[0.0f32; 3]; MAX_JOINTS];
     for (q, pq) in PREDICTIONS.iter().enumerate() {
@@ -456,7 +463,9 @@ fn predictions<W: Write, C: Clock>(
             .take::<[f32; 3]>(HISTORY * j)
             .map_err(|e| cx.fail("predict", e))?;
         queries::history(blob, fl, v, hist).ok_or_else(bad_frame)?;
-        last[..j].copy_from_slice(&hist[(HISTORY - 1) * j..]);
+        for (d, s) in last.iter_mut().zip(hist.iter().skip((HISTORY - 1) * j)) {
+            *d = *s;
+        }
         let t0 = cx.clock.ticks();
         let n = PredictionJob {
             blob,

@@ -980,18 +980,18 @@ fn firmware_with_too_small_an_arena_says_so_and_fails() {
 /// The firmware's side of `capi/tests/wasm.rs`'s check: every panic site the optimizer
 /// keeps stores its `Location`, file name included, in `.rodata`, so the runtime's file
 /// names there are panic paths in its code (listed with the line and column that follow
-/// each name's address in the section). Only `.rodata` is read, since the debug info names
-/// every file, and only the runtime's files count: the harness in `firmware-sim/src`
-/// indexes its own fixed buffers.
+/// each name's address in the section: `scripts/panic-sites ELF`). Only `.rodata` is read,
+/// since the debug info names every file. The firmware's own code (`firmware-sim/src`)
+/// counts too: it is what a device integration would start from.
 #[test]
-fn firmware_rodata_holds_no_panic_location_in_runtime_code() {
+fn firmware_rodata_holds_no_panic_location_in_its_code() {
     let elf = std::fs::read(elf_path()).unwrap();
     let f = object::File::parse(&*elf).unwrap();
     let ro = f.section_by_name(".rodata").expect(".rodata");
     let bytes = ro.data().unwrap();
-    let pat = b"runtime/src/";
-    let found: Vec<String> = (0..bytes.len().saturating_sub(pat.len()))
-        .filter(|&i| bytes[i..].starts_with(pat))
+    let pats: [&[u8]; 2] = [b"runtime/src/", b"firmware-sim/src/"];
+    let found: Vec<String> = (0..bytes.len())
+        .filter(|&i| pats.iter().any(|p| bytes[i..].starts_with(p)))
         .map(|i| {
             let name: Vec<u8> = bytes[i..]
                 .iter()
