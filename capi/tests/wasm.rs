@@ -639,7 +639,8 @@ fn wasm_module_refuses_corrupted_blobs_with_an_error_code() {
 /// code that the compiler could not prove unreachable (a `copy_from_slice` length check, a
 /// `chunks_exact` zero-size check, ...). The module is stripped (no names or debug info),
 /// so nothing else puts file names there. What remains comes from dependencies: core's sort
-/// and slice iterators, crc32fast, libm and postcard (BENCHMARKS.md, *Panic sites in the WASM module*).
+/// and slice iterators, crc32fast, libm and postcard (BENCHMARKS.md, *Panic sites in the
+/// WASM module*).
 #[test]
 fn wasm_module_holds_no_panic_location_in_the_projects_code() {
     let module = std::fs::read(wasm_path()).expect("the .wasm (scripts/build-wasm)");
