@@ -399,10 +399,12 @@ impl RestoreJob<'_, '_, '_> {
             for q in 0..j {
                 let mut acc = [0.0f32; 3];
                 for o in radius.saturating_neg()..=radius {
+                    // `max` then `min`, not `clamp`: clamp's `min <= max` assertion is a
+                    // panic path wherever the compiler cannot see that `frames >= 1` here.
                     let src = (i as i64)
                         .saturating_add(o)
-                        .clamp(0, (frames as i64).saturating_sub(1))
-                        as usize;
+                        .min((frames as i64).saturating_sub(1))
+                        .max(0) as usize;
                     let w = kernel
                         .get(o.saturating_add(radius) as usize)
                         .copied()
