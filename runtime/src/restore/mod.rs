@@ -403,8 +403,9 @@ impl RestoreJob<'_, '_, '_> {
                     // panic path wherever the compiler cannot see that `frames >= 1` here.
                     let src = (i as i64)
                         .saturating_add(o)
+                        .max(0)
                         .min((frames as i64).saturating_sub(1))
-                        .max(0) as usize;
+                        as usize;
                     let w = kernel
                         .get(o.saturating_add(radius) as usize)
                         .copied()
