@@ -99,7 +99,7 @@ fn restore(r: &mograph_golden::RestoreOpts) -> String {
     format!(
         "RestoreOptions {{ blend: {}, smooth_sigma: {}, smooth_radius: {}, transition: Transition::{:?}, \
          foot_lock: {}, contact_height: {}, contact_speed: {}, lock_blend: {}, lock_radius: {}, \
-         foot_lock_rotations: false, knee_rate: {}, place_end: {} }}",
+         foot_lock_rotations: {}, knee_rate: {}, place_end: {} }}",
         r.blend,
         f(r.smooth_sigma),
         r.smooth_radius,
@@ -109,6 +109,7 @@ fn restore(r: &mograph_golden::RestoreOpts) -> String {
         f(r.contact_speed),
         r.lock_blend,
         f(r.lock_radius),
+        r.foot_lock_rotations,
         f(r.knee_rate),
         r.place_end
     )

@@ -1,5 +1,5 @@
 //! The WASM module in the wasmi interpreter, with a fixed memory: pose search, completion
-//! (+ restore) and prediction (+ restore) on the golden blob, checked against the native
+//! (+ restore, + rotation restore) and prediction (+ both restores) on the golden blob, checked against the native
 //! runtime (bit for bit: integers and floats alike) and against the golden file (integers
 //! exact, floats within its tolerance); a corrupted blob gives an error code.
 //!
@@ -7,8 +7,8 @@
 //! `scripts/build-wasm` (which this test runs when the file is missing).
 
 use mograph_golden::{
-    diff_plans, diff_search, Match, Mode, PathAnswer, PlansAnswer, Query, Restored, Sample,
-    SearchAnswer,
+    diff_plans, diff_search, Match, Mode, PathAnswer, PlansAnswer, Query, Restored, Rotated,
+    RotationSample, Sample, SearchAnswer,
 };
 use mograph_runtime::Blob;
 use std::path::{Path, PathBuf};
@@ -218,6 +218,108 @@ fn read_paths(w: &Wasm, at: u32, n: usize) -> Vec<PathAnswer> {
         .collect()
 }
 
+/// `r` as a `MographRestoreOptions` in the module's memory.
+fn restore_options(w: &mut Wasm, r: mograph_golden::RestoreOpts) -> u32 {
+    w.put_words(&[
+        r.blend as u32,
+        f(r.smooth_sigma),
+        r.smooth_radius as u32,
+        r.transition.code(),
+        r.foot_lock as u32,
+        f(r.contact_height),
+        f(r.contact_speed),
+        r.lock_blend as u32,
+        f(r.lock_radius),
+        r.foot_lock_rotations as u32,
+        f(r.knee_rate),
+        r.place_end as u32,
+    ])
+}
+
+/// Restores path 0 at `paths` in the module as the source skeleton's rotations and samples
+/// it like the golden file does (`None` for a blob without rotations).
+#[allow(clippy::too_many_arguments)]
+fn rotate(
+    w: &mut Wasm,
+    blob: u32,
+    paths: u32,
+    start: u32,
+    end: Option<u32>,
+    joints: usize,
+    frames: u32,
+    r: mograph_golden::RestoreOpts,
+) -> Option<Rotated> {
+    let b = blob as i64;
+    let sources = w.call("mograph_blob_source_joints", &[b]).i32().unwrap() as usize;
+    let slots = w
+        .call("mograph_blob_translation_slots", &[b])
+        .i32()
+        .unwrap() as usize;
+    if sources == 0 {
+        return None;
+    }
+    let mark = w.next;
+    let arena_bytes = w
+        .call(
+            "mograph_rotation_restore_arena_bytes",
+            &[b, paths as i64, frames as i64],
+        )
+        .i32()
+        .unwrap() as usize;
+    let arena = w.alloc(arena_bytes);
+    let opts = restore_options(w, r);
+    let (nq, nt) = (frames as usize * sources * 4, frames as usize * slots * 3);
+    let (q, t) = (w.alloc(nq * 4), w.alloc(nt * 4));
+    w.ok(
+        "mograph_restore_rotations",
+        &[
+            b,
+            paths as i64,
+            start as i64,
+            end.map_or(0, |e| e as i64),
+            (joints * 3) as i64,
+            0, // no start rotations
+            0, // no end rotations
+            0,
+            opts as i64,
+            arena as i64,
+            arena_bytes as i64,
+            q as i64,
+            nq as i64,
+            t as i64,
+            nt as i64,
+        ],
+    );
+    let (qv, tv) = (w.words(q, nq), w.words(t, nt));
+    w.reset(mark);
+    let floats = |v: &[u32], at: usize, n: usize| -> Vec<f32> {
+        v[at..at + n].iter().map(|x| f32::from_bits(*x)).collect()
+    };
+    Some(Rotated {
+        frames,
+        arena_bytes,
+        joints: sources,
+        slots,
+        samples: mograph_golden::sample_frames(frames)
+            .into_iter()
+            .map(|fr| {
+                let fr_ = fr as usize;
+                RotationSample {
+                    frame: fr,
+                    rotations: floats(&qv, fr_ * sources * 4, sources * 4)
+                        .chunks(4)
+                        .map(|c| [c[0], c[1], c[2], c[3]])
+                        .collect(),
+                    translations: floats(&tv, fr_ * slots * 3, slots * 3)
+                        .chunks(3)
+                        .map(|c| [c[0], c[1], c[2]])
+                        .collect(),
+                }
+            })
+            .collect(),
+    })
+}
+
 /// Restores path 0 at `paths` in the module and samples it like the golden file does.
 #[allow(clippy::too_many_arguments)]
 fn restore(
@@ -239,20 +341,7 @@ fn restore(
         .i32()
         .unwrap() as usize;
     let arena = w.alloc(arena_bytes);
-    let opts = w.put_words(&[
-        r.blend as u32,
-        f(r.smooth_sigma),
-        r.smooth_radius as u32,
-        r.transition.code(),
-        r.foot_lock as u32,
-        f(r.contact_height),
-        f(r.contact_speed),
-        r.lock_blend as u32,
-        f(r.lock_radius),
-        0, // foot_lock_rotations: golden queries restore positions only
-        f(r.knee_rate),
-        r.place_end as u32,
-    ]);
+    let opts = restore_options(w, r);
     let n = frames as usize * joints * 3;
     let out = w.alloc(n * 4);
     w.ok(
@@ -409,6 +498,11 @@ fn run_in_wasm(w: &mut Wasm, blob: u32, joints: usize, q: &Query) -> Query {
             answer.paths = read_paths(w, out, n);
             answer.restored =
                 (n > 0).then(|| restore(w, blob, out, sp, Some(ep), joints, *frames, *r));
+            answer.rotated = if n > 0 {
+                rotate(w, blob, out, sp, Some(ep), joints, *frames, *r)
+            } else {
+                None
+            };
         }
         Query::Prediction {
             history,
@@ -463,6 +557,11 @@ fn run_in_wasm(w: &mut Wasm, blob: u32, joints: usize, q: &Query) -> Query {
             let last = hp + ((history.len() - joints) * 12) as u32;
             answer.restored =
                 (n > 0).then(|| restore(w, blob, out, last, None, joints, *horizon + 1, *r));
+            answer.rotated = if n > 0 {
+                rotate(w, blob, out, last, None, joints, *horizon + 1, *r)
+            } else {
+                None
+            };
         }
     }
     w.reset(mark);
@@ -592,8 +691,13 @@ fn wasm_module_answers_the_golden_queries_like_the_native_runtime() {
         let summary = match &wasm {
             Query::PoseSearch { answer, .. } => format!("best frame {}", answer.matches[0].frame),
             Query::Completion { answer, .. } | Query::Prediction { answer, .. } => {
-                let PlansAnswer { paths, .. } = answer;
-                format!("{} paths, best cost {}", paths.len(), paths[0].cost)
+                let PlansAnswer { paths, rotated, .. } = answer;
+                let joints = rotated.as_ref().map_or(0, |r| r.joints);
+                format!(
+                    "{} paths, best cost {}, its rotations of {joints} source joints",
+                    paths.len(),
+                    paths[0].cost
+                )
             }
         };
         println!("{}: {summary}", q.name());

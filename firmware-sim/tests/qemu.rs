@@ -833,7 +833,7 @@ fn parse_golden(
     expected: &mograph_golden::Golden,
     blob: &Blob,
 ) -> mograph_golden::Golden {
-    use mograph_golden::{Match, PathAnswer, Query, Restored, Sample};
+    use mograph_golden::{Match, PathAnswer, Query, Restored, Rotated, RotationSample, Sample};
     let mut got = expected.clone();
     let of = |tag: &str, kind: Option<&str>, q: usize| -> Vec<Vec<String>> {
         run.records(tag)
@@ -883,6 +883,36 @@ fn parse_golden(
                 .collect(),
         })
     };
+    // `ROT` lines hold the root's translation and every joint's rotation.
+    let rotated = |kind: &str, q: usize| -> Option<Rotated> {
+        let rot = blob.rotations()?;
+        let (joints, slots) = (rot.joints(), rot.translation_slots());
+        assert_eq!(slots, 1, "ROT lines print the root's translation only");
+        let fr = of("ROTATIONS", Some(kind), q);
+        let frames: u32 = fr.first()?[4].parse().unwrap();
+        let job = of("JOB", Some("rotations"), q);
+        let planned: usize = job[0][3].parse().unwrap();
+        let outputs = config::rotation_restore_bytes(blob, 0, frames as usize)
+            - mograph_runtime::rotations::RotationRestoreJob::arena_bytes(blob, 0, frames as usize);
+        Some(Rotated {
+            frames,
+            arena_bytes: planned - outputs,
+            joints,
+            slots,
+            samples: of("ROT", Some(kind), q)
+                .iter()
+                .map(|r| {
+                    let v: Vec<f32> = r[5..].iter().map(|s| bits(s)).collect();
+                    assert_eq!(v.len(), 3 + 4 * joints, "{r:?}");
+                    RotationSample {
+                        frame: r[4].parse().unwrap(),
+                        translations: vec![[v[0], v[1], v[2]]],
+                        rotations: v[3..].chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect(),
+                    }
+                })
+                .collect(),
+        })
+    };
     for (q, query) in got.queries.iter_mut().enumerate() {
         match query {
             Query::PoseSearch { answer, .. } => {
@@ -898,10 +928,12 @@ fn parse_golden(
             Query::Completion { answer, .. } => {
                 answer.paths = paths("complete", q);
                 answer.restored = restored("complete", q);
+                answer.rotated = rotated("complete", q);
             }
             Query::Prediction { answer, .. } => {
                 answer.paths = paths("predict", q);
                 answer.restored = restored("predict", q);
+                answer.rotated = rotated("predict", q);
             }
         }
     }
@@ -928,8 +960,8 @@ fn golden_queries_on_the_firmware_match_the_golden_file() {
     assert_eq!(run.numbers("GOLDEN", None)[0] as usize, g.queries.len());
     assert!(run.numbers("RAM", None)[0] as usize <= RAM_BUDGET);
     // Arena sizes the firmware planned are the golden file's.
-    // (Restores are not golden queries of their own; the golden blob has rotations, so each
-    // restore is followed by a rotation restore, which the golden file does not hold.)
+    // (Restores and rotation restores are not golden queries of their own: their arena
+    // sizes are in the answers, which `parse_golden` reads back from these lines.)
     for r in run.records("JOB") {
         if r[1] == "restore" || r[1] == "rotations" {
             continue;

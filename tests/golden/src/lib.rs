@@ -13,6 +13,7 @@
 //! `MOGRAPH_BLESS=1 cargo test -p mograph-golden` (see `tests/golden/README.md`).
 
 use mograph_runtime::restore::{RestoreJob, RestoreOptions, Transition};
+use mograph_runtime::rotations::RotationRestoreJob;
 use mograph_runtime::search::{
     CompletionJob, CompletionOptions, PathPlan, PoseMatch, PoseSearchJob, PredictionJob,
     PredictionOptions, SearchMode,
@@ -38,6 +39,48 @@ pub fn golden_path() -> PathBuf {
 pub fn load() -> Golden {
     let text = std::fs::read_to_string(golden_path()).expect("read tests/golden/golden.json");
     serde_json::from_str(&text).expect("parse tests/golden/golden.json")
+}
+
+/// `g` as the golden file's text: pretty JSON with every array of numbers on one line
+/// (a point, a quaternion), so a pose reads as one line per joint.
+pub fn to_json(g: &Golden) -> String {
+    let pretty = serde_json::to_string_pretty(g).expect("golden file to JSON");
+    let mut out = String::with_capacity(pretty.len());
+    let mut lines = pretty.lines().peekable();
+    while let Some(line) = lines.next() {
+        // An opening bracket followed by numbers and its closing bracket: join them.
+        if line.ends_with('[') {
+            let mut items = Vec::new();
+            while let Some(next) = lines.peek() {
+                let v = next.trim().trim_end_matches(',');
+                if v.parse::<f64>().is_err() {
+                    break;
+                }
+                items.push(v);
+                lines.next();
+            }
+            if !items.is_empty() {
+                if let Some(close) = lines.next_if(|l| l.trim_start().starts_with(']')) {
+                    out.push_str(line);
+                    out.push_str(&items.join(", "));
+                    out.push_str(close.trim_start());
+                    out.push('\n');
+                    continue;
+                }
+                // Not a flat array after all (cannot happen for serde_json's output).
+                out.push_str(line);
+                out.push('\n');
+                for v in items {
+                    out.push_str(v);
+                    out.push('\n');
+                }
+                continue;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
 }
 
 /// The bytes of the golden file's blob.
@@ -79,6 +122,14 @@ pub struct Tolerance {
     pub cost: f32,
     /// Restored joint positions, metres, absolute.
     pub position: f32,
+    /// Restored rotations, per quaternion component, absolute (translations use
+    /// `position`). Absent in files written before rotation answers: [`TOLERANCE`]'s.
+    #[serde(default = "rotation_tolerance")]
+    pub rotation: f32,
+}
+
+fn rotation_tolerance() -> f32 {
+    TOLERANCE.rotation
 }
 
 /// Pose-search mode as stored.
@@ -198,6 +249,10 @@ pub struct RestoreOpts {
     /// Meet the end pose where it stands (absent: false).
     #[serde(default)]
     pub place_end: bool,
+    /// Lock the feet of the rotation restore too (absent: false; the position restore
+    /// does not read it).
+    #[serde(default)]
+    pub foot_lock_rotations: bool,
 }
 
 /// [`Transition`], by name.
@@ -244,9 +299,7 @@ impl From<RestoreOpts> for RestoreOptions {
             contact_speed: o.contact_speed,
             lock_blend: o.lock_blend,
             lock_radius: o.lock_radius,
-            // Golden queries restore positions only (rotations are compared by the
-            // firmware's rotation build), so the rotations' lock keeps its default.
-            foot_lock_rotations: RestoreOptions::default().foot_lock_rotations,
+            foot_lock_rotations: o.foot_lock_rotations,
             knee_rate: o.knee_rate,
             place_end: o.place_end,
         }
@@ -362,6 +415,10 @@ pub struct PlansAnswer {
     pub paths: Vec<PathAnswer>,
     /// The best path restored to frames (absent when none was found).
     pub restored: Option<Restored>,
+    /// The same path as the source skeleton's rotations (absent when none was found, and
+    /// in files written before rotation answers).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotated: Option<Rotated>,
 }
 
 /// One path.
@@ -397,6 +454,35 @@ pub struct Sample {
     pub pose: Pose,
 }
 
+/// The best path turned into source-skeleton rotations (`RotationRestoreJob`, with the
+/// query's `restore` options, `foot_lock_rotations` among them, no start or end
+/// rotations, into as many frames as [`Restored`]).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Rotated {
+    /// Frames written.
+    pub frames: u32,
+    /// `RotationRestoreJob::arena_bytes` for this path.
+    pub arena_bytes: usize,
+    /// Source joints per frame.
+    pub joints: usize,
+    /// Translations per frame (the root's, then each animated joint's).
+    pub slots: usize,
+    /// The frames of [`sample_frames`]: rotations within `rotation`, translations within
+    /// `position`.
+    pub samples: Vec<RotationSample>,
+}
+
+/// One frame of a rotation restore.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RotationSample {
+    /// Output frame index.
+    pub frame: u32,
+    /// Local rotations `[w, x, y, z]`, one per source joint (the root's in the world).
+    pub rotations: Vec<[f32; 4]>,
+    /// The root's translation, then each animated joint's local one, metres.
+    pub translations: Vec<[f32; 3]>,
+}
+
 /// Output frames sampled into [`Restored::samples`] for an `n`-frame result.
 pub fn sample_frames(n: u32) -> Vec<u32> {
     let last = n.saturating_sub(1);
@@ -412,6 +498,7 @@ pub const TOLERANCE: Tolerance = Tolerance {
     distance: 1e-5,
     cost: 1e-5,
     position: 1e-4,
+    rotation: 1e-5,
 };
 
 fn pose_of(blob: &Blob, f: u32) -> Pose {
@@ -495,6 +582,7 @@ pub const RESTORE_OPTS: RestoreOpts = RestoreOpts {
     lock_radius: 0.2,
     knee_rate: 2.0,
     place_end: false,
+    foot_lock_rotations: false,
 };
 
 /// Global frame `offset` frames into sequence `seq` (clamped to the take).
@@ -545,11 +633,17 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
         frames: 91,
         k: 3,
         options: COMPLETION_OPTS,
-        restore: RESTORE_OPTS,
+        // Its rotations are restored with the feet locked, the other completion's and the
+        // predictions' without.
+        restore: RestoreOpts {
+            foot_lock_rotations: true,
+            ..RESTORE_OPTS
+        },
         arena_bytes: CompletionJob::arena_bytes(&blob, &COMPLETION_OPTS.into()),
         answer: PlansAnswer {
             paths: vec![],
             restored: None,
+            rotated: None,
         },
     });
     // Completion between perturbed poses, exact candidate search, with the foot-slide
@@ -574,6 +668,7 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
         answer: PlansAnswer {
             paths: vec![],
             restored: None,
+            rotated: None,
         },
     });
 
@@ -595,12 +690,14 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
         options: placed,
         restore: RestoreOpts {
             place_end: true,
+            foot_lock_rotations: true,
             ..RESTORE_OPTS
         },
         arena_bytes: CompletionJob::arena_bytes(&blob, &placed.into()),
         answer: PlansAnswer {
             paths: vec![],
             restored: None,
+            rotated: None,
         },
     });
 
@@ -619,6 +716,7 @@ pub fn generate(bytes: &[u8], blob_name: &str) -> Golden {
         answer: PlansAnswer {
             paths: vec![],
             restored: None,
+            rotated: None,
         },
     };
     // Ten observed frames of a take, turned and shifted as a whole.
@@ -703,6 +801,56 @@ pub fn restore_samples(
     }
 }
 
+/// Restores `plan` natively as the source skeleton's rotations and samples it; `None` for
+/// a blob without rotations.
+pub fn rotation_samples(
+    blob: &Blob,
+    plan: &PathPlan,
+    start: &[[f32; 3]],
+    end: Option<&[[f32; 3]]>,
+    frames: u32,
+    opts: RestoreOpts,
+) -> Option<Rotated> {
+    let rot = blob.rotations()?;
+    let (joints, slots) = (rot.joints(), rot.translation_slots());
+    let arena_bytes =
+        RotationRestoreJob::arena_bytes(blob, plan.frames() as usize, frames as usize);
+    let mut buf = vec![0u8; arena_bytes];
+    let mut q = vec![[0.0f32; 4]; frames as usize * joints];
+    let mut t = vec![[0.0f32; 3]; frames as usize * slots];
+    RotationRestoreJob {
+        blob,
+        plan,
+        start,
+        end,
+        start_rotations: None,
+        end_rotations: None,
+        options: opts.into(),
+        out_rotations: &mut q,
+        out_translations: &mut t,
+    }
+    .run(&mut Arena::new(&mut buf))
+    .expect("rotation restore");
+    let samples = sample_frames(frames)
+        .into_iter()
+        .map(|f| {
+            let f_ = f as usize;
+            RotationSample {
+                frame: f,
+                rotations: q[f_ * joints..(f_ + 1) * joints].to_vec(),
+                translations: t[f_ * slots..(f_ + 1) * slots].to_vec(),
+            }
+        })
+        .collect();
+    Some(Rotated {
+        frames,
+        arena_bytes,
+        joints,
+        slots,
+        samples,
+    })
+}
+
 /// Fills in `q`'s answer (and arena sizes) with the native runtime.
 pub fn answer(blob: &Blob, q: &mut Query) {
     match q {
@@ -763,6 +911,9 @@ pub fn answer(blob: &Blob, q: &mut Query) {
             answer.restored = plans[..n]
                 .first()
                 .map(|p| restore_samples(blob, p, start, Some(end), *frames, *restore));
+            answer.rotated = plans[..n]
+                .first()
+                .and_then(|p| rotation_samples(blob, p, start, Some(end), *frames, *restore));
         }
         Query::Prediction {
             history,
@@ -793,6 +944,9 @@ pub fn answer(blob: &Blob, q: &mut Query) {
             answer.restored = plans[..n]
                 .first()
                 .map(|p| restore_samples(blob, p, last, None, *horizon + 1, *restore));
+            answer.rotated = plans[..n]
+                .first()
+                .and_then(|p| rotation_samples(blob, p, last, None, *horizon + 1, *restore));
         }
     }
 }
@@ -867,6 +1021,7 @@ fn strip(q: &mut Query) {
         Query::Completion { answer, .. } | Query::Prediction { answer, .. } => {
             answer.paths.clear();
             answer.restored = None;
+            answer.rotated = None;
         }
     }
 }
@@ -931,6 +1086,35 @@ pub fn diff_plans(name: &str, e: &PlansAnswer, g: &PlansAnswer, t: Tolerance) ->
         (None, None) => {}
         _ => d.push(format!("{name}: restored result present on one side only")),
     }
+    match (&e.rotated, &g.rotated) {
+        (Some(a), Some(b)) => d.extend(diff_rotated(name, a, b, t)),
+        (None, None) => {}
+        _ => d.push(format!("{name}: rotation result present on one side only")),
+    }
+    d
+}
+
+/// Compares rotation samples: rotations within `rotation`, translations within `position`.
+pub fn diff_rotated(name: &str, a: &Rotated, b: &Rotated, t: Tolerance) -> Vec<String> {
+    let mut d = Vec::new();
+    let shape = |r: &Rotated| (r.frames, r.arena_bytes, r.joints, r.slots, r.samples.len());
+    if shape(a) != shape(b) {
+        d.push(format!(
+            "{name}: rotated frames/arena/joints/slots/samples {:?} expected, {:?} got",
+            shape(a),
+            shape(b)
+        ));
+    }
+    for (sa, sb) in a.samples.iter().zip(&b.samples) {
+        let worst_q = max_abs_diff_n(&sa.rotations, &sb.rotations);
+        let worst_t = max_abs_diff(&sa.translations, &sb.translations);
+        if sa.frame != sb.frame || worst_q > t.rotation || worst_t > t.position {
+            d.push(format!(
+                "{name}: rotated frame {}: rotations off by {worst_q}, translations by {worst_t} m",
+                sa.frame
+            ));
+        }
+    }
     d
 }
 
@@ -962,6 +1146,12 @@ pub fn diff_restored(name: &str, a: &Restored, b: &Restored, t: Tolerance) -> Ve
 
 /// Largest coordinate difference between two poses (infinite when lengths differ).
 pub fn max_abs_diff(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    max_abs_diff_n(a, b)
+}
+
+/// Largest component difference between two lists of `N`-vectors (infinite when lengths
+/// differ).
+pub fn max_abs_diff_n<const N: usize>(a: &[[f32; N]], b: &[[f32; N]]) -> f32 {
     if a.len() != b.len() {
         return f32::INFINITY;
     }

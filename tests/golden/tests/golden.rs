@@ -57,7 +57,7 @@ fn golden_answers_match_the_native_runtime() {
     };
     let fresh = generate(&bytes, "cmu30.mgb");
     // Floats survive the JSON round trip bit for bit, so every target reads the same inputs.
-    let text = serde_json::to_string_pretty(&fresh).unwrap() + "\n";
+    let text = to_json(&fresh);
     let back: Golden = serde_json::from_str(&text).unwrap();
     assert_eq!(back, fresh, "JSON round trip changed a value");
     if bless() {
@@ -76,8 +76,42 @@ fn golden_answers_match_the_native_runtime() {
         match q {
             Query::PoseSearch { answer, .. } => assert!(!answer.matches.is_empty()),
             Query::Completion { answer, .. } | Query::Prediction { answer, .. } => {
-                assert!(answer.restored.is_some(), "{}: no path", q.name())
+                assert!(answer.restored.is_some(), "{}: no path", q.name());
+                // The blob keeps rotations, so every path has a rotation answer too.
+                assert!(answer.rotated.is_some(), "{}: no rotations", q.name());
             }
         }
     }
+    // Both ways of restoring rotations are checked: with the feet locked and without.
+    let locks: Vec<bool> = stored
+        .queries
+        .iter()
+        .filter_map(|q| match q {
+            Query::Completion { restore, .. } | Query::Prediction { restore, .. } => {
+                Some(restore.foot_lock_rotations)
+            }
+            Query::PoseSearch { .. } => None,
+        })
+        .collect();
+    assert!(locks.contains(&true) && locks.contains(&false), "{locks:?}");
+}
+
+/// A rotation answer that differs is reported: the comparison can fail.
+#[test]
+fn a_changed_rotation_is_a_difference() {
+    let stored = load();
+    let t = stored.tolerance;
+    let changed = |edit: &dyn Fn(&mut Rotated)| {
+        let mut g = stored.clone();
+        let Some(Query::Completion { answer, .. }) = g.queries.get_mut(2) else {
+            panic!("query 2 is a completion")
+        };
+        edit(answer.rotated.as_mut().expect("rotations"));
+        diff(&stored, &g)
+    };
+    let d = changed(&|r| r.samples[2].rotations[5][1] += 2.0 * t.rotation);
+    assert!(d.len() == 1 && d[0].contains("rotated frame"), "{d:?}");
+    let d = changed(&|r| r.samples[4].translations[0][2] += 2.0 * t.position);
+    assert!(d.len() == 1 && d[0].contains("rotated frame"), "{d:?}");
+    assert!(changed(&|r| r.samples[1].rotations[0][0] += 0.5 * t.rotation).is_empty());
 }
