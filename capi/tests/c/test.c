@@ -15,8 +15,8 @@
 #include <string.h>
 
 static int failures = 0;
-static float worst_distance = 0, worst_cost = 0, worst_position = 0;
-static float tol_distance, tol_cost, tol_position;
+static float worst_distance = 0, worst_cost = 0, worst_position = 0, worst_rotation = 0;
+static float tol_distance, tol_cost, tol_position, tol_rotation;
 static FILE *in;
 
 #define CHECK(cond, ...)                                                            \
@@ -76,6 +76,68 @@ static MographSearch read_search(void) {
   return s;
 }
 
+/* A query's restore options, in the order capi/tests/common/mod.rs writes them. */
+static MographRestoreOptions read_restore(void) {
+  expect_word("restore");
+  MographRestoreOptions r;
+  r.blend = (uint32_t)read_u();
+  r.smooth_sigma = read_f();
+  r.smooth_radius = (uint32_t)read_u();
+  r.transition = (uint32_t)read_u();
+  r.foot_lock = (uint32_t)read_u();
+  r.contact_height = read_f();
+  r.contact_speed = read_f();
+  r.lock_blend = (uint32_t)read_u();
+  r.lock_radius = read_f();
+  r.knee_rate = read_f();
+  r.place_end = (uint32_t)read_u();
+  r.foot_lock_rotations = (uint32_t)read_u();
+  return r;
+}
+
+/* Restores the best path as the source skeleton's rotations and compares the samples
+ * with the expected ones: rotations within tol_rotation, translations within
+ * tol_position. */
+static void check_rotations(const char *name, const MographBlob *blob, const MographPath *path,
+                            const float *start, const float *end, size_t pose_len,
+                            const MographRestoreOptions *ropt) {
+  expect_word("rotated");
+  uint32_t frames = (uint32_t)read_u();
+  size_t arena_bytes = read_u();
+  size_t joints = read_u(), slots = read_u(), samples = read_u();
+  if (!path) { CHECK(samples == 0, "%s: no path to restore", name); return; }
+  CHECK(joints == mograph_blob_source_joints(blob), "%s: %zu source joints, expected %u", name,
+        joints, mograph_blob_source_joints(blob));
+  CHECK(slots == mograph_blob_translation_slots(blob), "%s: translation slots", name);
+  size_t got_bytes = mograph_rotation_restore_arena_bytes(blob, path, frames);
+  CHECK(got_bytes == arena_bytes, "%s: rotation restore arena %zu, expected %zu", name,
+        got_bytes, arena_bytes);
+  uint8_t *arena = xmalloc(got_bytes);
+  size_t nq = (size_t)frames * joints * 4, nt = (size_t)frames * slots * 3;
+  float *q = xmalloc(nq * sizeof *q), *t = xmalloc(nt * sizeof *t);
+  OK(mograph_restore_rotations(blob, path, start, end, pose_len, NULL, NULL, 0, ropt, arena,
+                               got_bytes, q, nq, t, nt));
+  for (size_t k = 0; k < samples; k++) {
+    uint32_t f = (uint32_t)read_u();
+    float *want_t = read_floats(slots * 3), *want_q = read_floats(joints * 4);
+    for (size_t c = 0; c < slots * 3; c++) {
+      float d = fabsf(t[(size_t)f * slots * 3 + c] - want_t[c]);
+      note(&worst_position, d);
+      CHECK(d <= tol_position, "%s: rotated frame %u translation %zu off by %g", name, f, c, d);
+    }
+    for (size_t c = 0; c < joints * 4; c++) {
+      float d = fabsf(q[(size_t)f * joints * 4 + c] - want_q[c]);
+      note(&worst_rotation, d);
+      CHECK(d <= tol_rotation, "%s: rotated frame %u rotation %zu off by %g", name, f, c, d);
+    }
+    free(want_t);
+    free(want_q);
+  }
+  free(q);
+  free(t);
+  free(arena);
+}
+
 /* Compares paths and the restored best path with the expected ones in the file. */
 static void check_paths(const char *name, const MographBlob *blob, const MographPath *paths,
                         size_t found, const float *start, const float *end, size_t pose_len,
@@ -106,7 +168,11 @@ static void check_paths(const char *name, const MographBlob *blob, const Mograph
   uint32_t frames = (uint32_t)read_u();
   size_t arena_bytes = read_u();
   size_t samples = read_u();
-  if (found == 0) { CHECK(samples == 0, "%s: no path to restore", name); return; }
+  if (found == 0) {
+    CHECK(samples == 0, "%s: no path to restore", name);
+    check_rotations(name, blob, NULL, start, end, pose_len, ropt);
+    return;
+  }
   size_t got_bytes = mograph_restore_arena_bytes(blob, &paths[0], frames);
   CHECK(got_bytes == arena_bytes, "%s: restore arena %zu, expected %zu", name, got_bytes,
         arena_bytes);
@@ -128,6 +194,7 @@ static void check_paths(const char *name, const MographBlob *blob, const Mograph
   }
   free(out);
   free(arena);
+  check_rotations(name, blob, &paths[0], start, end, pose_len, ropt);
 }
 
 static void run_search(const MographBlob *blob, size_t pose_len) {
@@ -185,20 +252,7 @@ static void run_completion(const MographBlob *blob, size_t pose_len) {
   o.finished = (uint32_t)read_u();
   o.slide_weight = read_f();
   o.placement_weight = read_f();
-  expect_word("restore");
-  MographRestoreOptions r;
-  r.blend = (uint32_t)read_u();
-  r.smooth_sigma = read_f();
-  r.smooth_radius = (uint32_t)read_u();
-  r.transition = (uint32_t)read_u();
-  r.foot_lock = (uint32_t)read_u();
-  r.contact_height = read_f();
-  r.contact_speed = read_f();
-  r.lock_blend = (uint32_t)read_u();
-  r.lock_radius = read_f();
-  r.knee_rate = read_f();
-  r.place_end = (uint32_t)read_u();
-  r.foot_lock_rotations = 0; /* golden queries restore positions only */
+  MographRestoreOptions r = read_restore();
   expect_word("start");
   float *start = read_floats(pose_len);
   expect_word("end");
@@ -255,20 +309,7 @@ static void run_prediction(const MographBlob *blob, size_t pose_len) {
   o.max_overlap = read_f();
   o.finished = (uint32_t)read_u();
   o.spread_pool = (uint32_t)read_u();
-  expect_word("restore");
-  MographRestoreOptions r;
-  r.blend = (uint32_t)read_u();
-  r.smooth_sigma = read_f();
-  r.smooth_radius = (uint32_t)read_u();
-  r.transition = (uint32_t)read_u();
-  r.foot_lock = (uint32_t)read_u();
-  r.contact_height = read_f();
-  r.contact_speed = read_f();
-  r.lock_blend = (uint32_t)read_u();
-  r.lock_radius = read_f();
-  r.knee_rate = read_f();
-  r.place_end = (uint32_t)read_u();
-  r.foot_lock_rotations = 0; /* golden queries restore positions only */
+  MographRestoreOptions r = read_restore();
   expect_word("history");
   size_t history_len = observed * pose_len;
   float *history = read_floats(history_len);
@@ -406,6 +447,7 @@ int main(int argc, char **argv) {
   tol_distance = read_f();
   tol_cost = read_f();
   tol_position = read_f();
+  tol_rotation = read_f();
 
   char word[64];
   while (fscanf(in, "%63s", word) == 1) {
@@ -415,8 +457,8 @@ int main(int argc, char **argv) {
     else if (!strcmp(word, "end")) break;
     else { fprintf(stderr, "FAIL: unknown query '%s'\n", word); return 1; }
   }
-  printf("worst differences: distance %g, cost %g (relative), position %g m\n",
-         worst_distance, worst_cost, worst_position);
+  printf("worst differences: distance %g, cost %g (relative), position %g m, rotation %g\n",
+         worst_distance, worst_cost, worst_position, worst_rotation);
   fclose(in);
   free(bytes);
   if (failures) { printf("FAILED (%d checks)\n", failures); return 1; }

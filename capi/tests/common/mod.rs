@@ -50,13 +50,40 @@ fn plans(s: &mut String, a: &mograph_golden::PlansAnswer) {
         }
         None => s.push_str("restored 0 0 0\n"),
     }
+    match &a.rotated {
+        Some(r) => {
+            let _ = writeln!(
+                s,
+                "rotated {} {} {} {} {}",
+                r.frames,
+                r.arena_bytes,
+                r.joints,
+                r.slots,
+                r.samples.len()
+            );
+            // Per sample: the frame, the translations, then the rotations (w, x, y, z).
+            for x in &r.samples {
+                let _ = write!(s, "{}", x.frame);
+                for v in x
+                    .translations
+                    .iter()
+                    .flatten()
+                    .chain(x.rotations.iter().flatten())
+                {
+                    let _ = write!(s, " {v:e}");
+                }
+                s.push('\n');
+            }
+        }
+        None => s.push_str("rotated 0 0 0 0 0\n"),
+    }
 }
 
 /// A query's restore options, in the order both programs read them.
 fn restore_line(s: &mut String, r: &mograph_golden::RestoreOpts) {
     let _ = writeln!(
         s,
-        "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e} {}",
+        "restore {} {:e} {} {} {} {:e} {:e} {} {:e} {:e} {} {}",
         r.blend,
         r.smooth_sigma,
         r.smooth_radius,
@@ -67,7 +94,8 @@ fn restore_line(s: &mut String, r: &mograph_golden::RestoreOpts) {
         r.lock_blend,
         r.lock_radius,
         r.knee_rate,
-        r.place_end as u32
+        r.place_end as u32,
+        r.foot_lock_rotations as u32
     );
 }
 
@@ -84,8 +112,8 @@ pub fn flatten(g: &Golden) -> String {
     let _ = writeln!(s, "floor {:e}", floor.unwrap_or(-1.0));
     let _ = writeln!(
         s,
-        "tolerance {:e} {:e} {:e}",
-        t.distance, t.cost, t.position
+        "tolerance {:e} {:e} {:e} {:e}",
+        t.distance, t.cost, t.position, t.rotation
     );
     for q in &g.queries {
         match q {

@@ -16,8 +16,8 @@ using Mograph;
 static class GoldenTest
 {
     static int failures;
-    static float worstDistance, worstCost, worstPosition;
-    static float tolDistance, tolCost, tolPosition;
+    static float worstDistance, worstCost, worstPosition, worstRotation;
+    static float tolDistance, tolCost, tolPosition, tolRotation;
     static string[] tokens;
     static int at;
 
@@ -69,7 +69,7 @@ static class GoldenTest
         r.LockRadius = F();
         r.KneeRate = F();
         r.PlaceEnd = U();
-        r.FootLockRotations = 0; // golden queries restore positions only
+        r.FootLockRotations = U();
         return r;
     }
 
@@ -106,6 +106,7 @@ static class GoldenTest
         if (paths.Length == 0)
         {
             Check(samples == 0, name + ": no path to restore");
+            CompareRotations(name, g, paths, start, end, r);
             return;
         }
         float[] restored = g.Restore(paths[0], start, end, frames, r);
@@ -123,6 +124,42 @@ static class GoldenTest
                 float d = Math.Abs(restored[f * poseLen + c] - wantPose[c]);
                 worstPosition = Math.Max(worstPosition, d);
                 Check(d <= tolPosition, name + ": restored frame " + f + " coordinate " + c + " off by " + d);
+            }
+        }
+        CompareRotations(name, g, paths, start, end, r);
+    }
+
+    // The best path's rotations against the golden samples: rotations within tolRotation,
+    // translations within tolPosition.
+    static void CompareRotations(string name, Graph g, MotionPath[] paths, float[] start, float[] end,
+        RestoreOptions r)
+    {
+        Expect("rotated");
+        int frames = (int)U();
+        U(); // the rotation restore's arena bytes: Graph sizes its arena itself
+        int joints = (int)U(), slots = (int)U(), samples = (int)U();
+        if (paths.Length == 0)
+        {
+            Check(samples == 0, name + ": no path to restore");
+            return;
+        }
+        Check(joints == g.SourceJoints && slots == g.TranslationSlots, name + ": rotation shapes");
+        Rotations rot = g.RestoreRotations(paths[0], start, end, frames, null, null, r);
+        for (int k = 0; k < samples; k++)
+        {
+            int f = (int)U();
+            float[] wantT = Floats(3 * slots), wantQ = Floats(4 * joints);
+            for (int c = 0; c < 3 * slots; c++)
+            {
+                float d = Math.Abs(rot.Translations[f * 3 * slots + c] - wantT[c]);
+                worstPosition = Math.Max(worstPosition, d);
+                Check(d <= tolPosition, name + ": rotated frame " + f + " translation " + c + " off by " + d);
+            }
+            for (int c = 0; c < 4 * joints; c++)
+            {
+                float d = Math.Abs(rot.Quaternions[f * 4 * joints + c] - wantQ[c]);
+                worstRotation = Math.Max(worstRotation, d);
+                Check(d <= tolRotation, name + ": rotated frame " + f + " rotation " + c + " off by " + d);
             }
         }
     }
@@ -218,8 +255,8 @@ static class GoldenTest
         if (paths.Length > 0 && g.SourceJoints > 0) CheckRotations(name, g, paths[0], start, end, frames, r);
     }
 
-    // The golden file has no rotation answers; the C and Rust tests check their values.
-    // Here: the call's shapes and that what comes back is a playable animation.
+    // Beyond the golden values (CompareRotations): the call's shapes, that a reused output
+    // allocates nothing and that what comes back is a playable animation.
     static void CheckRotations(string name, Graph g, MotionPath path, float[] start, float[] end,
         int frames, RestoreOptions r)
     {
@@ -477,6 +514,7 @@ static class GoldenTest
             tolDistance = F();
             tolCost = F();
             tolPosition = F();
+            tolRotation = F();
             while (true)
             {
                 string w = Word();
@@ -488,7 +526,7 @@ static class GoldenTest
             }
         }
         Console.WriteLine("worst differences: distance " + worstDistance + ", cost " + worstCost
-            + " (relative), position " + worstPosition + " m");
+            + " (relative), position " + worstPosition + " m, rotation " + worstRotation);
         if (failures > 0)
         {
             Console.WriteLine("FAILED (" + failures + " checks)");

@@ -20,7 +20,7 @@ import mograph  # noqa: E402
 from mograph import MographError, Status  # noqa: E402
 
 failures = 0
-worst = {"distance": 0.0, "cost": 0.0, "position": 0.0}
+worst = {"distance": 0.0, "cost": 0.0, "position": 0.0, "rotation": 0.0}
 tol = {}
 
 
@@ -71,6 +71,7 @@ class Tokens:
             "lock_radius",
             "knee_rate",
             "place_end",
+            "foot_lock_rotations",
         ]
         fields = {
             n: (
@@ -80,8 +81,7 @@ class Tokens:
             )
             for n in names
         }
-        # Golden queries restore positions only.
-        return mograph.RestoreOptions.default(foot_lock_rotations=0, **fields)
+        return mograph.RestoreOptions.default(**fields)
 
 
 def throws(fn):
@@ -119,6 +119,7 @@ def check_paths(t, name, g, paths, start, end, r):
     samples = t.u()
     if not paths:
         check(samples == 0, name + ": no path to restore")
+        compare_rotations(t, name, g, None, start, end, r)
         return
     motion = g.restore(paths[0], start, end, frames, r)
     check(motion.frames == frames and len(motion.positions) == frames * 3 * g.joints, name + ": restored shape")
@@ -134,6 +135,32 @@ def check_paths(t, name, g, paths, start, end, r):
     nested = [tuple(start[3 * j : 3 * j + 3]) for j in range(g.joints)]
     again = g.restore(paths[0], nested, end, frames, r)
     check(again.positions == motion.positions, name + ": a nested start pose restores the same motion")
+    compare_rotations(t, name, g, paths[0], start, end, r)
+
+
+def compare_rotations(t, name, g, path, start, end, r):
+    """The best path's rotations against the golden samples: rotations within the file's
+    rotation tolerance, translations within its position tolerance."""
+    t.expect("rotated")
+    frames = t.u()
+    t.u()  # the rotation restore's arena bytes: Graph sizes its arena itself
+    joints, slots, samples = t.u(), t.u(), t.u()
+    if path is None:
+        check(samples == 0, name + ": no path to restore")
+        return
+    check((joints, slots) == (g.source_joints, g.translation_slots), name + ": rotation shapes")
+    rot = g.restore_rotations(path, start, end, frames, options=r)
+    for _ in range(samples):
+        f = t.u()
+        want_t, want_q = t.floats(3 * slots), t.floats(4 * joints)
+        got_t = rot.translations[f * 3 * slots : (f + 1) * 3 * slots]
+        got_q = rot.quaternions[f * 4 * joints : (f + 1) * 4 * joints]
+        dt = max(abs(a - b) for a, b in zip(got_t, want_t))
+        dq = max(abs(a - b) for a, b in zip(got_q, want_q))
+        worst["position"] = max(worst["position"], dt)
+        worst["rotation"] = max(worst["rotation"], dq)
+        check(dt <= tol["position"], "%s: rotated frame %d translations off by %g" % (name, f, dt))
+        check(dq <= tol["rotation"], "%s: rotated frame %d rotations off by %g" % (name, f, dq))
 
 
 def run_search(t, g):
@@ -216,8 +243,8 @@ def run_completion(t, g):
 
 
 def check_rotations(name, g, path, start, end, frames, r):
-    """The golden file has no rotation answers; the C and Rust tests check their values. Here:
-    the call's shapes, and that what comes back is a playable animation."""
+    """Beyond the golden values (compare_rotations): the call's shapes, and that what comes
+    back is a playable animation."""
     rot = g.restore_rotations(path, start, end, frames, options=r)
     joints, slots = g.source_joints, g.translation_slots
     check(
@@ -421,7 +448,7 @@ def main():
     check(throws(lambda: g.pose(g.frames)) == Status.OUT_OF_RANGE, "a frame past the end")
     check(throws(lambda: g.take(g.takes)) == Status.OUT_OF_RANGE, "a take past the end")
     t.expect("tolerance")
-    tol["distance"], tol["cost"], tol["position"] = t.f(), t.f(), t.f()
+    tol["distance"], tol["cost"], tol["position"], tol["rotation"] = t.f(), t.f(), t.f(), t.f()
     while True:
         w = t.word()
         if w == "search":
@@ -437,8 +464,8 @@ def main():
     if g.source_joints > 0:
         check_rotation_fk(g)
     print(
-        "worst differences: distance %g, cost %g (relative), position %g m"
-        % (worst["distance"], worst["cost"], worst["position"])
+        "worst differences: distance %g, cost %g (relative), position %g m, rotation %g"
+        % (worst["distance"], worst["cost"], worst["position"], worst["rotation"])
     )
     if failures:
         print("FAILED (%d checks)" % failures)
