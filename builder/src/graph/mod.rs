@@ -404,6 +404,36 @@ mod tests {
         }
     }
 
+    /// Transitions go both ways (the blob requires it) whatever the node stride, including
+    /// strides at or past `min_jump_frames`, where consecutive nodes of a take are far
+    /// enough apart to be linked but already share their sequence edge.
+    #[test]
+    fn every_transition_has_its_reverse_at_any_stride() {
+        let (p, s) = small();
+        for stride in [20, 40, 45, 60, 150] {
+            let opts = GraphOptions {
+                stride,
+                transitions: Some(usize::MAX),
+                ..GraphOptions::default()
+            };
+            let g = build_graph(&db(&p, &s), &opts).unwrap();
+            let mut transitions = 0;
+            for u in 0..g.nodes() {
+                for (v, kind) in g.edges(u).map(|e| (e.0, e.1)) {
+                    if kind == EdgeKind::Transition {
+                        transitions += 1;
+                        assert!(
+                            g.edges(v as usize)
+                                .any(|r| r.0 == u as u32 && r.1 == EdgeKind::Transition),
+                            "stride {stride}: transition {u} -> {v} has no reverse transition"
+                        );
+                    }
+                }
+            }
+            assert!(transitions > 0, "stride {stride}: no transitions at all");
+        }
+    }
+
     #[test]
     fn explicit_k_is_respected_and_clamped() {
         let (p, s) = small();

@@ -34,12 +34,16 @@ impl Nodes {
     }
 
     /// True when `u` and `v` must not be linked: the same node, or the same sequence and
-    /// fewer than `min_jump` frames apart (that jump would only skip or repeat a sub-clip).
+    /// fewer than `min_jump` frames apart (that jump would only skip or repeat a sub-clip),
+    /// or consecutive nodes of one sequence, however far apart (with a stride of
+    /// `min_jump` or more): their sequence edge already joins them, and a blob holds one
+    /// edge per pair, so a transition there would have no reverse edge.
     #[inline]
     pub fn too_close(&self, u: usize, v: usize, min_jump: usize) -> bool {
         u == v
             || (self.seq[u] == self.seq[v]
-                && (self.frame[u].abs_diff(self.frame[v]) as usize) < min_jump)
+                && ((self.frame[u].abs_diff(self.frame[v]) as usize) < min_jump
+                    || u.abs_diff(v) == 1))
     }
 
     /// Sequence edges `(i, i + 1)` between consecutive nodes of one sequence.
@@ -153,5 +157,12 @@ mod tests {
         assert!(n.too_close(0, 1, 40) && n.too_close(1, 0, 40));
         assert!(!n.too_close(0, 2, 40));
         assert!(!n.too_close(5, 6, 40)); // frames 99 and 100, but different sequences
+
+        // A stride past the jump limit: neighbours on one sequence stay unlinked.
+        let n = nodes(&seqs, 50);
+        // frames 0 50 99 | 100 150 199
+        assert!(n.too_close(0, 1, 40) && n.too_close(1, 2, 40) && n.too_close(2, 1, 40));
+        assert!(!n.too_close(0, 2, 40));
+        assert!(!n.too_close(2, 3, 40)); // different sequences
     }
 }
