@@ -243,6 +243,20 @@ fn queries_with_bad_graphs_and_poses() {
         ]);
         assert!(e.contains("need joint rotations"), "{e}");
     }
+    // `search -k`: out of range is refused by name; more than the hashed search's 512
+    // re-ranked candidates works (it re-ranks as many as it returns).
+    for k in ["0", "5000"] {
+        let e = fails_cleanly(&["search", "--graph", &plain, "--pose", &pose, "-k", k]);
+        assert!(e.contains("-k must be 1..=1024"), "{e}");
+    }
+    let json = mograph(&["inspect", &plain, "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert!(json["clusters"].as_u64() > Some(0), "{json}");
+    let frames = json["frames"].as_u64().unwrap() as usize;
+    let run = mograph(&["search", "--graph", &plain, "--pose", &pose, "-k", "600"]);
+    assert!(run.status.success(), "{run:?}");
+    let rows = String::from_utf8_lossy(&run.stdout).lines().count() - 1;
+    assert_eq!(rows, frames.min(600));
 }
 
 #[test]

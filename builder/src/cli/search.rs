@@ -7,6 +7,9 @@ use mograph_runtime::search::{PoseMatch, PoseSearchJob, SearchMode};
 use mograph_runtime::{Arena, Blob};
 use std::path::PathBuf;
 
+/// Most matches `search` prints.
+const MAX_K: usize = 1024;
+
 /// Arguments of `mograph search`.
 #[derive(Args, Debug)]
 pub struct SearchArgs {
@@ -16,7 +19,7 @@ pub struct SearchArgs {
     /// The query pose, FILE@FRAME (any motion file the ingestion reads).
     #[arg(long)]
     pub pose: FrameRef,
-    /// Matches to print.
+    /// Matches to print (1 to 1024).
     #[arg(short, long, default_value_t = 10)]
     pub k: usize,
     /// Compare with every frame instead of the hashed index.
@@ -34,12 +37,17 @@ pub fn run(a: SearchArgs) -> anyhow::Result<()> {
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let map = query::read_joint_map(a.joint_map.as_deref())?;
     let pose = query::load_frames(&a.pose, &blob, 1, map.as_ref())?;
-    let mode = if a.exact || blob.index().is_none() {
-        SearchMode::Exact
-    } else {
-        SearchMode::DEFAULT_HASHED
+    anyhow::ensure!((1..=MAX_K).contains(&a.k), "-k must be 1..={MAX_K}");
+    let mode = match SearchMode::DEFAULT_HASHED {
+        _ if a.exact || blob.index().is_none() => SearchMode::Exact,
+        // The hashed search re-ranks at least as many candidates as it returns.
+        SearchMode::Hashed { probes, rerank } => SearchMode::Hashed {
+            probes,
+            rerank: rerank.max(u16::try_from(a.k).unwrap_or(u16::MAX)),
+        },
+        m => m,
     };
-    let mut out = vec![PoseMatch::default(); a.k.clamp(1, 1024)];
+    let mut out = vec![PoseMatch::default(); a.k];
     let mut arena = vec![0u8; PoseSearchJob::arena_bytes(mode)];
     let n = PoseSearchJob {
         blob: &blob,
