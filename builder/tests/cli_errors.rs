@@ -260,6 +260,28 @@ fn queries_with_bad_graphs_and_poses() {
 }
 
 #[test]
+fn eval_bad_splits_and_lengths() {
+    let f = Files::new();
+    let (a, b) = (f.p("take.bvh"), f.p("moved.bvh"));
+    // A test take that is also trained on is refused: the tables must be held out.
+    let e = fails_cleanly(&["eval", "prediction", "--train", &a, "--test", &a]);
+    assert!(e.contains("in both the train and the test part"), "{e}");
+    for s in ["0", "5,-1", "nan", "601", "5,0"] {
+        let e = fails_cleanly(&[
+            "eval",
+            "completion",
+            "--train",
+            &a,
+            "--test",
+            &b,
+            "--seconds",
+            s,
+        ]);
+        assert!(e.contains("must be in (0, 600]"), "--seconds {s}: {e}");
+    }
+}
+
+#[test]
 fn render_bad_inputs() {
     let f = Files::new();
     let png = f.p("strip.png");

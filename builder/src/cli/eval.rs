@@ -304,6 +304,10 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
             )
         }
         Kind::Completion => {
+            // Before the graph is built: a bad length should not wait for it.
+            if let Some(s) = a.seconds.iter().find(|s| !(**s > 0.0 && **s <= 600.0)) {
+                bail!("--seconds {s}: every long-completion length must be in (0, 600]");
+            }
             let data = prepare(&spec, true)?;
             let net = match &a.transition_net {
                 Some(p) => {
