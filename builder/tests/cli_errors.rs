@@ -281,6 +281,27 @@ fn eval_bad_splits_and_lengths() {
     }
 }
 
+/// Bad bench arguments are refused by name before any graph is built (they used to
+/// fail minutes into a run, or print NaN).
+#[test]
+fn bench_bad_arguments_fail_first() {
+    let f = Files::new();
+    let take = f.p("take.bvh");
+    for (args, says) in [
+        (&["--fractions", "0"][..], "--fractions"),
+        (&["--fractions", "0.5,2"][..], "--fractions"),
+        (&["--sweep", "0:0"][..], "--sweep"),
+        (&["--sweep", "abc"][..], "--sweep"),
+        (&["--jumps", "99"][..], "--jumps"),
+        (&["--queries", "0"][..], "--queries"),
+        (&["--seconds", "0"][..], "--seconds"),
+        (&["--holdout", "1"][..], "--holdout"),
+    ] {
+        let e = fails_cleanly(&[&["bench", take.as_str()][..], args].concat());
+        assert!(e.contains(says), "{args:?}: {e}");
+    }
+}
+
 #[test]
 fn render_bad_inputs() {
     let f = Files::new();

@@ -81,13 +81,38 @@ pub struct BenchArgs {
 }
 
 fn parse_mode(s: &str) -> anyhow::Result<SearchMode> {
-    let (p, r) = s
-        .split_once(':')
-        .ok_or_else(|| anyhow::anyhow!("--sweep wants PROBES:RERANK, got {s}"))?;
-    Ok(SearchMode::Hashed {
-        probes: p.parse()?,
-        rerank: r.parse()?,
-    })
+    let bad = || {
+        anyhow::anyhow!("--sweep wants PROBES:RERANK (probes 1..=16, rerank at least 10), got {s}")
+    };
+    let (p, r) = s.split_once(':').ok_or_else(bad)?;
+    let (probes, rerank): (u8, u16) =
+        (p.parse().map_err(|_| bad())?, r.parse().map_err(|_| bad())?);
+    // The ranges `PoseSearchJob::validate` holds a top-10 search to.
+    anyhow::ensure!((1..=16).contains(&probes) && rerank >= 10, bad());
+    Ok(SearchMode::Hashed { probes, rerank })
+}
+
+/// Checks what can be checked before the data is read and the graphs built, so that a
+/// typo does not fail minutes into a run.
+fn check_args(a: &BenchArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(a.holdout >= 2, "--holdout must be at least 2");
+    anyhow::ensure!(a.queries >= 1, "--queries must be at least 1");
+    anyhow::ensure!(
+        a.seconds > 0.0 && a.seconds <= 600.0,
+        "--seconds must be in (0, 600]"
+    );
+    if let Some(f) = a.fractions.iter().find(|f| !(**f > 0.0 && **f <= 1.0)) {
+        anyhow::bail!("--fractions: each must be in (0, 1], got {f}");
+    }
+    anyhow::ensure!(
+        a.jumps as usize <= mograph_runtime::search::plan::MAX_JUMPS,
+        "--jumps must be at most {}",
+        mograph_runtime::search::plan::MAX_JUMPS
+    );
+    for m in &a.sweep {
+        parse_mode(m)?;
+    }
+    Ok(())
 }
 
 /// Queries per second and recall@k of `mode` against the exact answers.
@@ -229,7 +254,7 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 
 /// Runs `mograph bench`.
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.holdout >= 2, "--holdout must be at least 2");
+    check_args(&a)?;
     let all = pipeline::load(
         &a.inputs,
         &BuildOptions {
