@@ -243,6 +243,19 @@ fn queries_with_bad_graphs_and_poses() {
         ]);
         assert!(e.contains("need joint rotations"), "{e}");
     }
+    // 600 s at this take's 120 fps is one frame past the completion's limit: said so.
+    let e = fails_cleanly(&[
+        "complete",
+        "--graph",
+        &plain,
+        "--from",
+        &pose,
+        "--to",
+        &pose,
+        "--seconds",
+        "600",
+    ]);
+    assert!(e.contains("72001 frames at 120 fps"), "{e}");
     // `search -k`: out of range is refused by name; more than the hashed search's 512
     // re-ranked candidates works (it re-ranks as many as it returns).
     for k in ["0", "5000"] {

@@ -80,6 +80,14 @@ pub fn run(a: CompleteArgs) -> anyhow::Result<()> {
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     output::check_out(a.out.as_deref(), &blob)?;
     let frames = frames_for(a.seconds, blob.fps())?;
+    // 600 s at 120 fps is one frame more than the runtime takes.
+    let most = mograph_runtime::search::complete::MAX_FRAMES;
+    anyhow::ensure!(
+        frames <= most,
+        "--seconds {} is {frames} frames at {} fps, and a completion has at most {most}",
+        a.seconds,
+        blob.fps()
+    );
     let map = query::read_joint_map(a.joint_map.as_deref())?;
     let start = query::load_frames(&a.from, &blob, 1, map.as_ref())?;
     let end = query::load_frames(&a.to, &blob, 1, map.as_ref())?;
