@@ -647,6 +647,21 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn positions_past_what_a_blob_holds_are_refused() {
+        // Finite in f32 metres, but past the runtime's 1e6 m: a blob would refuse it, so
+        // the file is refused here instead, naming the frame (`--skip-bad` passes it over).
+        for far in ["1e10", "-4e9"] {
+            let row = ROW.replacen("9.3722", far, 1);
+            let e = err(&bvh("2", "0.008333", &[ROW, &row]));
+            assert_eq!(e.kind, IngestErrorKind::OutOfRange, "{far}");
+            assert!(
+                e.to_string().contains("frame 1") && e.to_string().contains("past 1e6 m"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
     fn frame_time() {
         // Over a second a frame is not motion capture (and resampling it would multiply
         // the frames: a fuzzed DeepMimic duration of 3.3e6 s asked for gigabytes).

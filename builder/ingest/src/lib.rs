@@ -7,6 +7,7 @@
 //! Formats are recognized by content, not extension (see [`detect`]).
 //! Every parser returns [`IngestError`] naming the file and, for text formats, the line.
 
+use mograph_runtime::pose::MAX_COORD;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -156,6 +157,8 @@ pub enum IngestErrorKind {
     ChannelCount,
     /// NaN or infinite value.
     NonFinite,
+    /// A position farther from the origin than a blob holds (`MAX_COORD`, 1e6 m).
+    OutOfRange,
     /// Zero, negative or missing frame time.
     FrameTime,
     /// Skeleton not one of the supported families (no canonical mapping).
@@ -346,8 +349,10 @@ pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motio
 }
 
 /// Every value each parser read was finite, but values too large for metres in f32 (a root
-/// 1e300 units away) overflow on the way: refuse them here, naming the frame, rather than
-/// let them reach the graph.
+/// 1e300 units away) overflow on the way, and positions past the runtime's
+/// [`MAX_COORD`] (1e6 m) would make a blob it refuses: refuse them here, naming the file
+/// and frame (so `--skip-bad` can pass over the take), rather than let them reach the
+/// graph.
 fn check_finite(path: &Path, m: &Motion) -> Result<(), IngestError> {
     let joints = m.skeleton.len().max(1);
     let bad = |what: &str, i: usize, per_frame: usize| {
@@ -371,6 +376,27 @@ fn check_finite(path: &Path, m: &Motion) -> Result<(), IngestError> {
     if let Some(i) = m.positions.iter().position(|p| !finite(p)) {
         return Err(bad("position", i, joints));
     }
+    let near = |v: &[f32; 3]| v.iter().all(|x| x.abs() <= MAX_COORD);
+    let far = |what: &str, i: usize, per_frame: usize, v: &[f32; 3]| {
+        let frame = i / per_frame.max(1);
+        let joint = m.skeleton.names.get(i % per_frame.max(1));
+        let at = match joint.filter(|_| per_frame == joints) {
+            Some(j) => format!("frame {frame}, joint {j}"),
+            None => format!("frame {frame}"),
+        };
+        IngestError::new(
+            path,
+            None,
+            IngestErrorKind::OutOfRange,
+            format!(
+                "{at}: {what} ({:.3e}, {:.3e}, {:.3e}) m is past {MAX_COORD:e} m from the origin",
+                v[0], v[1], v[2]
+            ),
+        )
+    };
+    if let Some(i) = m.positions.iter().position(|p| !near(p)) {
+        return Err(far("position", i, joints, &m.positions[i]));
+    }
     if let Some(r) = &m.rotations {
         if let Some(i) = r.iter().position(|q| !finite(q)) {
             return Err(bad("rotation", i, joints));
@@ -379,6 +405,9 @@ fn check_finite(path: &Path, m: &Motion) -> Result<(), IngestError> {
     if let Some(t) = &m.root_translation {
         if let Some(i) = t.iter().position(|p| !finite(p)) {
             return Err(bad("root translation", i, 1));
+        }
+        if let Some(i) = t.iter().position(|p| !near(p)) {
+            return Err(far("root translation", i, 1, &t[i]));
         }
     }
     Ok(())
