@@ -120,6 +120,8 @@ const CASES: &[Case] = &[
     case("bvh_nan.bvh", K::NonFinite, Some(189)),
     case("bvh_inf.bvh", K::NonFinite, Some(188)),
     case("bvh_overflow.bvh", K::NonFinite, Some(190)),
+    // Checked after forward kinematics and resampling, so no line.
+    case("bvh_far_root.bvh", K::OutOfRange, None),
     case("bvh_zero_frame_time.bvh", K::FrameTime, Some(187)),
     case("bvh_negative_frame_time.bvh", K::FrameTime, Some(187)),
     case("bvh_bad_number.bvh", K::Syntax, Some(189)),
@@ -216,6 +218,7 @@ fn every_failure_kind_is_covered() {
         TruncatedMotion,
         ChannelCount,
         NonFinite,
+        OutOfRange,
         FrameTime,
         UnknownSkeleton,
         BadParents,
@@ -225,8 +228,8 @@ fn every_failure_kind_is_covered() {
     ] {
         // `match` makes a new kind a compile error here until the corpus covers it.
         match kind {
-            Io | TruncatedHeader | TruncatedMotion | ChannelCount | NonFinite | FrameTime
-            | UnknownSkeleton | BadParents | Gzip | Syntax | Empty => {}
+            Io | TruncatedHeader | TruncatedMotion | ChannelCount | NonFinite | OutOfRange
+            | FrameTime | UnknownSkeleton | BadParents | Gzip | Syntax | Empty => {}
         }
         assert!(
             CASES.iter().any(|c| c.kind == kind),

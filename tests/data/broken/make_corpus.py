@@ -36,6 +36,8 @@ write("bvh_extra_channel.bvh", bvh_file(body=[frames[0], frames[1], " ".join(f[2
 write("bvh_nan.bvh", bvh_file(body=[frames[0], " ".join(f[1][:7] + ["nan"] + f[1][8:]), frames[2]]))
 write("bvh_inf.bvh", bvh_file(body=[" ".join(["inf"] + f[0][1:]), frames[1], frames[2]]))
 write("bvh_overflow.bvh", bvh_file(body=[frames[0], frames[1], " ".join(f[2][:3] + ["1e999"] + f[2][4:])]))
+# Finite, but the root 1e10 units (about 5.6e8 m) out: past what a blob holds (1e6 m).
+write("bvh_far_root.bvh", bvh_file(body=[" ".join(["1e10"] + f[0][1:]), frames[1], frames[2]]))
 write("bvh_zero_frame_time.bvh", bvh_file(time_line="Frame Time: 0"))
 write("bvh_negative_frame_time.bvh", bvh_file(time_line="Frame Time: -0.008333"))
 write("bvh_bad_number.bvh", bvh_file(body=[frames[0], " ".join(["12,5"] + f[1][1:]), frames[2]]))
