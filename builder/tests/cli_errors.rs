@@ -547,6 +547,9 @@ fn restore_flags_reach_the_runtime_and_bad_values_fail_cleanly() {
     assert_eq!(q["restore"]["place_end"], false, "{q}");
     assert_eq!(q["restore"]["foot_lock"], false, "{q}");
     assert!(q["restore"]["knee_rate"].is_null(), "infinity is null: {q}");
+    // Frame 10 has only 11 frames up to it: the record says 11 were observed, not 20.
+    let q = recorded("predict", &["--observed", "20"]);
+    assert_eq!(q["options"]["observed"], 11, "{q}");
     let q = recorded("predict", &["--observed", "4", "--jumps", "2"]);
     assert_eq!(q["kind"], "predict", "{q}");
     assert_eq!(q["options"]["observed"], 4, "{q}");

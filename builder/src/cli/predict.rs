@@ -65,6 +65,16 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
     let horizon = frames_for(a.seconds, blob.fps())? - 1;
     let map = query::read_joint_map(a.joint_map.as_deref())?;
     let history = query::load_frames(&a.history, &blob, a.observed, map.as_ref())?;
+    // A history ending near its take's start has fewer frames than asked for.
+    let observed = history.len() / blob.joints().max(1);
+    if observed < a.observed {
+        eprintln!(
+            "note: {} has {observed} frames up to frame {}; predicting from those, not {}",
+            a.history.path.display(),
+            a.history.frame,
+            a.observed
+        );
+    }
     let options = a.diversity.apply(PredictionOptions {
         max_jumps: a.jumps,
         search: if a.exact || blob.index().is_none() {
@@ -112,10 +122,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<()> {
             start: history[history.len() - j..].to_vec(),
             end: None,
             frames: horizon as usize + 1,
-            options: SearchOptionsJson::Prediction {
-                options,
-                observed: a.observed,
-            },
+            options: SearchOptionsJson::Prediction { options, observed },
             restore,
         },
         &motions,
