@@ -33,19 +33,20 @@ pub struct SearchArgs {
 
 /// Runs `mograph search`.
 pub fn run(a: SearchArgs) -> anyhow::Result<()> {
+    anyhow::ensure!((1..=MAX_K).contains(&a.k), "-k must be 1..={MAX_K}");
     let bytes = read_blob(&a.graph)?;
     let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let map = query::read_joint_map(a.joint_map.as_deref())?;
     let pose = query::load_frames(&a.pose, &blob, 1, map.as_ref())?;
-    anyhow::ensure!((1..=MAX_K).contains(&a.k), "-k must be 1..={MAX_K}");
     let mode = match SearchMode::DEFAULT_HASHED {
-        _ if a.exact || blob.index().is_none() => SearchMode::Exact,
         // The hashed search re-ranks at least as many candidates as it returns.
-        SearchMode::Hashed { probes, rerank } => SearchMode::Hashed {
-            probes,
-            rerank: rerank.max(u16::try_from(a.k).unwrap_or(u16::MAX)),
-        },
-        m => m,
+        SearchMode::Hashed { probes, rerank } if !a.exact && blob.index().is_some() => {
+            SearchMode::Hashed {
+                probes,
+                rerank: rerank.max(u16::try_from(a.k).unwrap_or(u16::MAX)),
+            }
+        }
+        _ => SearchMode::Exact,
     };
     let mut out = vec![PoseMatch::default(); a.k];
     let mut arena = vec![0u8; PoseSearchJob::arena_bytes(mode)];
