@@ -292,6 +292,19 @@ fn eval_bad_splits_and_lengths() {
         ]);
         assert!(e.contains("must be in (0, 600]"), "--seconds {s}: {e}");
     }
+    // Counts and rates that mean nothing at 0, refused by name before any work
+    // (`pose-search --queries 0` used to time empty passes forever).
+    for (kind, flag, value) in [
+        ("pose-search", "--queries", "0"),
+        ("prediction", "--samples", "0"),
+        ("prediction", "--train-stride", "0"),
+        ("completion", "--gap-stride", "0"),
+        ("completion", "--fps", "0"),
+        ("pose-search", "--threshold", "0"),
+    ] {
+        let e = fails_cleanly(&["eval", kind, "--train", &a, "--test", &b, flag, value]);
+        assert!(e.contains(flag), "{kind} {flag} {value}: {e}");
+    }
 }
 
 /// Bad bench arguments are refused by name before any graph is built (they used to

@@ -132,6 +132,31 @@ impl EvalArgs {
     }
 }
 
+/// Checks the numbers that can be checked before the data is read and the graph built,
+/// so that a typo does not wait for them (or, for `--queries 0`, time an empty pass
+/// forever).
+fn check_args(a: &EvalArgs) -> anyhow::Result<()> {
+    if let Some(f) = a.fps {
+        anyhow::ensure!(f > 0.0 && f <= 1000.0, "--fps must be in (0, 1000]");
+    }
+    for (name, v) in [
+        ("--samples", a.samples),
+        ("--train-stride", a.train_stride),
+        ("--gap-stride", a.gap_stride),
+        ("--queries", a.queries),
+    ] {
+        anyhow::ensure!(v >= 1, "{name} must be at least 1");
+    }
+    if let Some(s) = a.seconds.iter().find(|s| !(**s > 0.0 && **s <= 600.0)) {
+        bail!("--seconds {s}: every long-completion length must be in (0, 600]");
+    }
+    anyhow::ensure!(
+        a.threshold > 0.0 && a.threshold.is_finite(),
+        "--threshold must be a positive distance in metres"
+    );
+    Ok(())
+}
+
 /// Runs `mograph eval`.
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let report = evaluate(&a)?;
@@ -267,6 +292,7 @@ pub fn plots(a: &EvalArgs, report: &Report, prefix: &Path) -> anyhow::Result<Vec
 
 /// Runs the evaluation `a` asks for.
 pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
+    check_args(a)?;
     let mut spec = DataSpec {
         train: a.train.clone(),
         test: a.test.clone(),
@@ -304,10 +330,6 @@ pub fn evaluate(a: &EvalArgs) -> anyhow::Result<Report> {
             )
         }
         Kind::Completion => {
-            // Before the graph is built: a bad length should not wait for it.
-            if let Some(s) = a.seconds.iter().find(|s| !(**s > 0.0 && **s <= 600.0)) {
-                bail!("--seconds {s}: every long-completion length must be in (0, 600]");
-            }
             let data = prepare(&spec, true)?;
             let net = match &a.transition_net {
                 Some(p) => {

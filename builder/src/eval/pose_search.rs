@@ -118,9 +118,11 @@ pub fn hashed_feature_dims(positions: &[[f32; 3]], joints: usize, sample: usize)
     (dims, rank)
 }
 
-/// Timed passes over the queries: at least this many, and more until this much time.
+/// Timed passes over the queries: at least this many, and more until this much time, but
+/// never more than `MAX_TIMED_PASSES` (a handful of queries on a tiny graph time at ~0).
 const MIN_TIMED_PASSES: usize = 4;
 const MIN_TIMED_SECONDS: f64 = 2.0;
+const MAX_TIMED_PASSES: usize = 1000;
 
 /// Runs `queries` through `mode` on the blob `bytes`: (QPS of the fastest timed pass, QPS
 /// of the median one, ranked frames per query). The first pass gives the ranking and warms
@@ -161,7 +163,9 @@ fn run_queries(
     };
     pass(Some(&mut ranked))?;
     let mut times = Vec::new();
-    while times.len() < MIN_TIMED_PASSES || times.iter().sum::<f64>() < MIN_TIMED_SECONDS {
+    while times.len() < MIN_TIMED_PASSES
+        || (times.iter().sum::<f64>() < MIN_TIMED_SECONDS && times.len() < MAX_TIMED_PASSES)
+    {
         times.push(pass(None)?);
     }
     times.sort_by(|a, b| a.total_cmp(b));
@@ -191,6 +195,7 @@ fn score(ranked: &[Vec<u32>], dist: &[Vec<f32>], threshold: f32) -> (f64, f64, f
 /// then re-encoded with each index setting.
 pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Report> {
     let j = data.train.joints;
+    anyhow::ensure!(p.queries >= 1, "pose search: need at least one query");
     // Checked before any work: a search re-ranks at least the results it returns.
     if let Some(r) = p.rerank.iter().find(|&&r| (r as usize) < p.list) {
         anyhow::bail!(
@@ -394,4 +399,19 @@ pub fn evaluate(data: &EvalData, p: &PoseSearchProtocol) -> anyhow::Result<Repor
     curve.note(&mut report);
     report.curve = Some(curve);
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Passes that time at nothing (no queries, or a few on a tiny graph) still end: the
+    /// timing loop stops at `MAX_TIMED_PASSES` instead of waiting for 2 s that never add up.
+    #[test]
+    fn timing_ends_when_passes_take_no_time() {
+        let blob = crate::blob::tiny_example();
+        let (qps, median, ranked) = run_queries(&blob, &[], SearchMode::Exact, 1).unwrap();
+        assert!(ranked.is_empty());
+        assert!(qps == 0.0 && median == 0.0, "{qps} {median}");
+    }
 }
