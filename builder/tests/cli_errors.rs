@@ -227,34 +227,18 @@ fn queries_with_bad_graphs_and_poses() {
     let take = f.p("take.bvh");
     let built = mograph(&["build", &take, "--no-rotations", "--out", &plain]);
     assert!(built.status.success(), "{built:?}");
+    let complete_plain = |extra: &[&str]| {
+        let args = [
+            "complete", "--graph", &plain, "--from", &pose, "--to", &pose,
+        ];
+        fails_cleanly(&[&args[..], extra].concat())
+    };
     for out in ["res.bvh", "res.glb"] {
-        let e = fails_cleanly(&[
-            "complete",
-            "--graph",
-            &plain,
-            "--from",
-            &pose,
-            "--to",
-            &pose,
-            "--seconds",
-            "1",
-            "--out",
-            &f.p(out),
-        ]);
+        let e = complete_plain(&["--seconds", "1", "--out", &f.p(out)]);
         assert!(e.contains("need joint rotations"), "{e}");
     }
     // 600 s at this take's 120 fps is one frame past the completion's limit: said so.
-    let e = fails_cleanly(&[
-        "complete",
-        "--graph",
-        &plain,
-        "--from",
-        &pose,
-        "--to",
-        &pose,
-        "--seconds",
-        "600",
-    ]);
+    let e = complete_plain(&["--seconds", "600"]);
     assert!(e.contains("72001 frames at 120 fps"), "{e}");
     // `search -k`: out of range is refused by name; more than the hashed search's 512
     // re-ranked candidates works (it re-ranks as many as it returns).
