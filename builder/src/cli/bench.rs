@@ -81,14 +81,20 @@ pub struct BenchArgs {
 }
 
 fn parse_mode(s: &str) -> anyhow::Result<SearchMode> {
+    use mograph_runtime::search::pose_search::MAX_PROBES;
     let bad = || {
-        anyhow::anyhow!("--sweep wants PROBES:RERANK (probes 1..=16, rerank at least 10), got {s}")
+        anyhow::anyhow!(
+            "--sweep wants PROBES:RERANK (probes 1..={MAX_PROBES}, rerank at least 10), got {s}"
+        )
     };
     let (p, r) = s.split_once(':').ok_or_else(bad)?;
     let (probes, rerank): (u8, u16) =
         (p.parse().map_err(|_| bad())?, r.parse().map_err(|_| bad())?);
     // The ranges `PoseSearchJob::validate` holds a top-10 search to.
-    anyhow::ensure!((1..=16).contains(&probes) && rerank >= 10, bad());
+    anyhow::ensure!(
+        (1..=MAX_PROBES).contains(&(probes as usize)) && rerank >= 10,
+        bad()
+    );
     Ok(SearchMode::Hashed { probes, rerank })
 }
 
