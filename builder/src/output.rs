@@ -204,8 +204,8 @@ fn no_rotations(path: &Path) -> anyhow::Error {
 pub fn check_out(path: Option<&Path>, blob: &Blob) -> anyhow::Result<()> {
     let Some(path) = path else { return Ok(()) };
     match extension(path).as_str() {
-        "json" | "csv" => Ok(()),
-        "bvh" | "glb" if blob.rotations().is_some() => Ok(()),
+        "json" | "csv" => crate::atomic::check_writable(path),
+        "bvh" | "glb" if blob.rotations().is_some() => crate::atomic::check_writable(path),
         "bvh" | "glb" => Err(no_rotations(path)),
         _ => bail!(
             "{}: unknown output format (use .json, .csv, .bvh or .glb)",

@@ -363,6 +363,81 @@ fn render_writes_a_filmstrip_or_an_animation_and_nothing_else() {
     assert!(!Path::new(&f.p("still.gif")).exists());
 }
 
+/// An output that cannot be written is refused before the work starts: each case below
+/// also has inputs that do not exist, so an error about the output shows the check ran
+/// first (`build --out a_dir` used to read and build everything, then fail to write).
+#[test]
+fn unwritable_outputs_are_refused_before_any_work() {
+    let f = Files::new();
+    let (folder, under_file) = (f.p("a_dir"), f.p("notes.txt/sub/out.mgb"));
+    let missing = f.p("missing.bvh");
+    for (args, says) in [
+        (vec!["build", &missing, "--out", &folder], "is a folder"),
+        (
+            vec!["build", &missing, "--out", &under_file],
+            "is a file, not a folder",
+        ),
+        (
+            vec![
+                "build",
+                &missing,
+                "--out",
+                &f.p("o.mgb"),
+                "--save-transition-net",
+                &folder,
+            ],
+            "is a folder",
+        ),
+        (
+            vec!["demo", "--out", &f.p("notes.txt")],
+            "is a file, not a folder",
+        ),
+        (
+            vec![
+                "eval",
+                "prediction",
+                "--train",
+                &missing,
+                "--test",
+                &missing,
+                "--json",
+                &folder,
+            ],
+            "is a folder",
+        ),
+        (
+            vec![
+                "eval",
+                "completion",
+                "--train",
+                &missing,
+                "--test",
+                &missing,
+                "--plots",
+                &under_file,
+            ],
+            "is a file, not a folder",
+        ),
+    ] {
+        let e = fails_cleanly(&args);
+        assert!(e.contains(says), "{args:?}: {e}");
+    }
+    let pose = f.at("take.bvh", 10);
+    let e = fails_cleanly(&[
+        "predict",
+        "--graph",
+        &f.p("graph.mgb"),
+        "--history",
+        &pose,
+        "--seconds",
+        "1",
+        "--out",
+        &f.p("notes.txt/r.json"),
+    ]);
+    assert!(e.contains("is a file, not a folder"), "{e}");
+    assert_eq!(std::fs::read_dir(f.p("a_dir")).unwrap().count(), 0);
+}
+
 #[test]
 fn demo_bad_data_folders() {
     let f = Files::new();

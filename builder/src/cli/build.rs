@@ -154,6 +154,10 @@ pub fn run(args: BuildArgs) -> anyhow::Result<()> {
         "--train-minutes must be positive"
     );
     let mut options = args.options()?;
+    // A build can take minutes: find out now, not after it, if its files cannot be written.
+    for p in std::iter::once(&args.out).chain(&args.save_transition_net) {
+        crate::atomic::check_writable(p)?;
+    }
     if let Some(p) = &args.transition_net {
         let bytes = std::fs::read(p)
             .with_context(|| format!("reading the transition network {}", p.display()))?;

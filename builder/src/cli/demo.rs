@@ -57,6 +57,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         .context("the demo needs at least two BVH takes")?;
     anyhow::ensure!(!takes.is_empty(), "the demo needs at least two BVH takes");
 
+    crate::atomic::check_writable(&args.out.join("demo.mgb"))?;
     println!(
         "building a motion graph from {} takes in {}",
         takes.len(),

@@ -159,6 +159,17 @@ fn check_args(a: &EvalArgs) -> anyhow::Result<()> {
 
 /// Runs `mograph eval`.
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    // An evaluation can take minutes: find out now if its files cannot be written.
+    let plot = a
+        .plots
+        .as_deref()
+        .map(|prefix| plot_path(prefix, "apd-ade"));
+    for p in [a.json.as_ref(), a.markdown.as_ref(), plot.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        crate::atomic::check_writable(p)?;
+    }
     let report = evaluate(&a)?;
     println!("{}", report.markdown);
     if let Some(p) = &a.json {
