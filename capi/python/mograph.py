@@ -27,6 +27,7 @@ import array
 import ctypes
 import ctypes.util
 import enum
+import operator
 import os
 import sys
 from collections import namedtuple
@@ -109,6 +110,8 @@ class _Fields(Structure):
                 raise TypeError(
                     "%s has no field %r (fields: %s)" % (type(self).__name__, name, ", ".join(sorted(names)))
                 )
+            if dict(self._fields_)[name] is c_uint32:
+                value = _u32(value, "%s.%s" % (type(self).__name__, name), Status.BAD_OPTION)
             setattr(out, name, value)
         return out
 
@@ -464,6 +467,16 @@ def _check(status, what):
         raise MographError(status, what)
 
 
+def _u32(value, what, status):
+    """``value`` as a C ``uint32_t``. ctypes keeps only the low 32 bits of a wider int (frame
+    ``2**32`` would read frame 0) and turns -1 into 4294967295, so anything outside
+    ``0..2**32-1`` is refused here with ``status``, naming ``what``."""
+    v = operator.index(value)  # a float is a TypeError, as ctypes itself would raise
+    if not 0 <= v <= 0xFFFFFFFF:
+        raise MographError(status, "%s = %d does not fit a uint32_t" % (what, v))
+    return v
+
+
 def _aligned_bytes(n):
     """``n`` bytes of zeroed memory aligned to 8 (ctypes arrays of u64 are)."""
     return (c_uint64 * ((n + 7) // 8))()
@@ -589,6 +602,7 @@ class Graph:
 
     def take(self, index):
         s = _Sequence()
+        index = _u32(index, "take: index", Status.OUT_OF_RANGE)
         _check(_lib().mograph_blob_sequence(self._h, index, byref(s)), "mograph_blob_sequence")
         return Take(s.first_frame, s.frames, s.first_node, s.nodes)
 
@@ -600,6 +614,7 @@ class Graph:
 
     def pose(self, frame):
         """Database frame ``frame`` as ``3 * joints`` floats."""
+        frame = _u32(frame, "pose: frame", Status.OUT_OF_RANGE)
         a, view = _float_out(3 * self.joints)
         _check(_lib().mograph_blob_pose(self._h, frame, view, len(a)), "mograph_blob_pose")
         return a
@@ -613,6 +628,7 @@ class Graph:
     def rest_offsets(self, frame):
         """Rest offsets (``3 * source_joints`` floats, m) of the take holding ``frame``: draw a
         rotation restore on its first segment's."""
+        frame = _u32(frame, "rest_offsets: frame", Status.OUT_OF_RANGE)
         a, view = _float_out(3 * self.source_joints)
         _check(_lib().mograph_blob_rest_offsets(self._h, frame, view, len(a)), "mograph_blob_rest_offsets")
         return a
@@ -621,6 +637,7 @@ class Graph:
         """Database frame ``frame`` as the source skeleton plays it: ``(rotations,
         translations)``, ``4 * source_joints`` and ``3 * translation_slots`` floats, what
         ``source_pose`` takes."""
+        frame = _u32(frame, "frame_rotations: frame", Status.OUT_OF_RANGE)
         q, q_view = _float_out(4 * self.source_joints)
         t, t_view = _float_out(3 * self.translation_slots)
         _check(
@@ -636,6 +653,7 @@ class Graph:
         floats: the root's, then each animated joint's local one; metres, Y up) on the bone
         lengths of the take holding ``frame``. Pass the same rotations to
         ``restore_rotations`` as ``start_rotations``."""
+        frame = _u32(frame, "source_pose: frame", Status.OUT_OF_RANGE)
         r, n_r = _floats(rotations, "rotations")
         t, n_t = _floats(translations, "translations")
         out, view = _float_out(3 * self.joints)
@@ -673,6 +691,7 @@ class Graph:
         """Up to ``k`` diverse paths from ``start`` to ``end`` lasting ``frames`` frames, best
         first (fewer when the graph has no more that differ)."""
         options = CompletionOptions.default() if options is None else options
+        frames = _u32(frames, "complete: frames", Status.BAD_OPTION)
         s, n = _floats(start, "start")
         e, n_end = _floats(end, "end")
         if s is not None and e is not None and n != n_end:
@@ -692,6 +711,7 @@ class Graph:
         """Up to ``k`` diverse futures of ``horizon`` frames after the observed poses
         ``history`` (whole poses, oldest first)."""
         options = PredictionOptions.default() if options is None else options
+        horizon = _u32(horizon, "predict: horizon", Status.BAD_OPTION)
         h, n = _floats(history, "history")
         # The optional cache of sampled poses: the same answers, several times faster.
         need = _lib().mograph_prediction_arena_bytes(byref(options))
@@ -712,18 +732,19 @@ class Graph:
         completion), or from the last observed pose with ``end=None`` into ``horizon + 1``
         frames (a prediction)."""
         c_path = _c_path(path)
+        frames = _restore_frames(frames, "restore")
         options = RestoreOptions.default() if options is None else options
         s, n = _floats(start, "start")
         e, _ = _floats(end, "end")
-        positions, view = _float_out(max(frames, 0) * 3 * self.joints)
-        need = _lib().mograph_restore_arena_bytes(self._h, byref(c_path), max(frames, 0))
+        positions, view = _float_out(frames * 3 * self.joints)
+        need = _lib().mograph_restore_arena_bytes(self._h, byref(c_path), frames)
         _check(
             _lib().mograph_restore(
                 self._h, byref(c_path), s, e, n, byref(options), self._grow_arena(need), need, view, len(positions)
             ),
             "mograph_restore",
         )
-        return Motion(positions, max(frames, 0), self.joints)
+        return Motion(positions, frames, self.joints)
 
     def restore_rotations(self, path, start, end, frames, start_rotations=None, end_rotations=None, options=None):
         """The same restore as local joint rotations on the source skeleton (a blob built with
@@ -742,7 +763,7 @@ class Graph:
         er, n_er = _floats(end_rotations, "end_rotations")
         if sr is not None and er is not None and n_sr != n_er:
             raise MographError(Status.BAD_LENGTH, "restore_rotations: start and end rotations differ in length")
-        frames = max(frames, 0)
+        frames = _restore_frames(frames, "restore_rotations")
         quaternions, q_view = _float_out(frames * 4 * joints)
         translations, t_view = _float_out(frames * 3 * slots)
         need = _lib().mograph_rotation_restore_arena_bytes(self._h, byref(c_path), frames)
@@ -776,6 +797,16 @@ class Graph:
             self.takes,
             self.fps,
         )
+
+
+def _restore_frames(frames, what):
+    """A restore's frame count, checked before its output is allocated: at least the two
+    the runtime needs (0 used to reach it as a NULL output), at most what a ``uint32_t``
+    holds."""
+    frames = _u32(frames, what + ": frames", Status.BAD_OPTION)
+    if frames < 2:
+        raise MographError(Status.OUTPUT_TOO_SMALL, "%s: frames = %d, a restore needs at least 2" % (what, frames))
+    return frames
 
 
 def _c_path(path):

@@ -136,6 +136,13 @@ def check_paths(t, name, g, paths, start, end, r):
     again = g.restore(paths[0], nested, end, frames, r)
     check(again.positions == motion.positions, name + ": a nested start pose restores the same motion")
     compare_rotations(t, name, g, paths[0], start, end, r)
+    # Too few frames is the runtime's own status (0 used to reach it as a NULL output).
+    too_few, unfit = Status.OUTPUT_TOO_SMALL, Status.BAD_OPTION
+    for bad, status in [(0, too_few), (1, too_few), (-1, unfit), (2**32 + frames, unfit)]:
+        check(throws(lambda: g.restore(paths[0], start, end, bad, r)) == status, "restore %d frames" % bad)
+    if g.source_joints > 0:
+        no_frames = throws(lambda: g.restore_rotations(paths[0], start, end, 0))
+        check(no_frames == too_few, "a rotation restore of 0 frames")
 
 
 def compare_rotations(t, name, g, path, start, end, r):
@@ -447,6 +454,19 @@ def main():
     check(g.parents()[0] == -1, "the root has no parent")
     check(throws(lambda: g.pose(g.frames)) == Status.OUT_OF_RANGE, "a frame past the end")
     check(throws(lambda: g.take(g.takes)) == Status.OUT_OF_RANGE, "a take past the end")
+    # ctypes would pass only the low 32 bits: frame 2**32 used to read frame 0.
+    check(throws(lambda: g.pose(2**32)) == Status.OUT_OF_RANGE, "frame 2**32 is not frame 0")
+    check(throws(lambda: g.take(2**32)) == Status.OUT_OF_RANGE, "take 2**32 is not take 0")
+    check(throws(lambda: g.pose(-1)) == Status.OUT_OF_RANGE, "a negative frame")
+    check(
+        throws(lambda: mograph.CompletionOptions.default(max_jumps=2**32 + 4)) == Status.BAD_OPTION,
+        "max_jumps 2**32 + 4 is not 4",
+    )
+    check(
+        throws(lambda: g.complete(pose, pose, 2**32 + 90, 1)) == Status.BAD_OPTION,
+        "a completion of 2**32 + 90 frames is not one of 90",
+    )
+    check(throws(lambda: g.predict(pose, 2**32 + 30, 1)) == Status.BAD_OPTION, "horizon 2**32 + 30")
     t.expect("tolerance")
     tol["distance"], tol["cost"], tol["position"], tol["rotation"] = t.f(), t.f(), t.f(), t.f()
     while True:
