@@ -629,7 +629,7 @@ namespace Mograph
         /// </summary>
         public float[] Restore(MotionPath path, float[] start, float[] end, int frames, RestoreOptions options)
         {
-            float[] outFrames = new float[frames * 3 * Joints];
+            float[] outFrames = new float[FloatsFor(frames, 3 * Joints, "Restore")];
             Restore(path, start, end, options, outFrames);
             return outFrames;
         }
@@ -671,10 +671,25 @@ namespace Mograph
                 throw new InvalidOperationException("the graph has no rotations: build it with --rotations");
             return new Rotations
             {
-                Quaternions = new float[frames * 4 * joints],
-                Translations = new float[frames * 3 * slots],
+                Quaternions = new float[FloatsFor(frames, 4 * joints, "NewRotations")],
+                Translations = new float[FloatsFor(frames, 3 * slots, "NewRotations")],
                 Frames = frames,
             };
+        }
+
+        // The floats of `frames` frames of `perFrame` each, as a status (not an
+        // OverflowException from a negative or wrapped array size): a restore needs at least
+        // 2 frames, and one .NET array holds at most int.MaxValue floats.
+        private static int FloatsFor(int frames, int perFrame, string what)
+        {
+            if (frames < 2)
+                throw new MographException(Status.OutputTooSmall,
+                    what + ": frames = " + frames + ", a restore needs at least 2");
+            long n = (long)frames * perFrame;
+            if (n > int.MaxValue)
+                throw new MographException(Status.BadOption,
+                    what + ": " + frames + " frames do not fit one array");
+            return (int)n;
         }
 
         /// <summary>RestoreRotations into `into` (from NewRotations, reused), its Frames frames.</summary>

@@ -279,6 +279,13 @@ static class GoldenTest
         foreach (float t in rot.Translations) Check(!float.IsNaN(t) && !float.IsInfinity(t), name + ": translation");
         Check(Throws(() => g.RestoreRotations(path, start, end, frames, new float[5], null, r)) != Status.Ok,
             name + ": start rotations of the wrong length");
+        // Frame counts that would make a negative or wrapped array size are statuses, not
+        // an OverflowException.
+        Check(Throws(() => g.Restore(path, start, end, -1, r)) == Status.OutputTooSmall, name + ": -1 frames");
+        Check(Throws(() => g.Restore(path, start, end, 1, r)) == Status.OutputTooSmall, name + ": 1 frame");
+        Check(Throws(() => g.Restore(path, start, end, int.MaxValue, r)) == Status.BadOption,
+            name + ": int.MaxValue frames");
+        Check(Throws(() => g.NewRotations(-5)) == Status.OutputTooSmall, name + ": -5 rotation frames");
         // Unity's left-handed frame: forward kinematics of the converted rotations and
         // offsets must land every joint where the mirrored original lands.
         int[] parents = g.SourceParents();
