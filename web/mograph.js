@@ -17,6 +17,15 @@ const PATH_BYTES = 136; // MographPath: 16 segments of (first, last) u32, count 
 // MographRestoreOptions (capi/include/mograph.h): 12 words; the three the page sets.
 const RESTORE_BYTES = 48, FOOT_LOCK_AT = 16, KNEE_RATE_AT = 40, PLACE_END_AT = 44;
 
+// A count or index the C ABI takes as a uint32_t. A wasm call would pass 2**32 + 90 as 90
+// and 2.5 as 2, and a negative size would move the bump allocator back over live data.
+function u32(v, what, min = 0) {
+  if (!Number.isInteger(v) || v < min || v > 0xFFFFFFFF) {
+    throw new Error(`${what} must be a whole number in ${min}..4294967295, got ${v}`);
+  }
+  return v;
+}
+
 export class Mograph {
   static async load(wasmUrl, blobUrl) {
     const [wasm, blob] = await Promise.all([
@@ -67,6 +76,7 @@ export class Mograph {
   u8() { return new Uint8Array(this.x.memory.buffer); }
   dv() { return new DataView(this.x.memory.buffer); }
   alloc(n) {
+    u32(n, 'an allocation');
     const at = Math.ceil(this.next / 16) * 16;
     if (at + n > this.end) throw new Error('mograph scratch exhausted');
     this.next = at + n;
@@ -89,6 +99,7 @@ export class Mograph {
 
   /** Database frame `f` as a Float32Array of joints * 3 (x, y, z; metres, Y up). */
   pose(f) {
+    u32(f, 'pose: frame');
     const n = this.joints * 3;
     const out = this.alloc(n * 4);
     try {
@@ -161,8 +172,13 @@ export class Mograph {
    */
   predict(history, horizon, k, o, r) {
     const x = this.x;
+    const n = this.joints * 3;
+    u32(horizon, 'predict: horizon');
+    u32(k, 'predict: k', 1);
+    if (!history || history.length === 0 || history.length % n !== 0) {
+      throw new Error(`predict: history must be whole poses of ${n} floats (${this.joints} joints, x, y, z), got ${history?.length}`);
+    }
     try {
-      const n = this.joints * 3;
       const hp = this.putFloats(history);
       const last = hp + (history.length - n) * 4;
       const ro = this.putRestore(r);
@@ -194,8 +210,14 @@ export class Mograph {
    */
   complete(start, end, frames, k, o, r) {
     const x = this.x;
+    const n = this.joints * 3;
+    u32(frames, 'complete: frames');
+    u32(k, 'complete: k', 1);
+    // The runtime reads n floats at each pose: a shorter array would have it read past it.
+    if (start?.length !== n || end?.length !== n) {
+      throw new Error(`complete: start and end must be poses of ${n} floats (${this.joints} joints, x, y, z), got ${start?.length} and ${end?.length}`);
+    }
     try {
-      const n = this.joints * 3;
       const sp = this.putFloats(start);
       const ep = this.putFloats(end);
       const ro = this.putRestore(r);

@@ -182,6 +182,35 @@ try {
   });
   if (!refused || !refused.includes('C ABI 999')) fail(`a module of another C ABI was not refused (${refused})`);
   else console.log(`browser-test: a module of another C ABI is refused: ${refused}`);
+  // The wrapper refuses what the wasm call would silently change: a frame or count past
+  // 32 bits or not whole (ToInt32 keeps the low bits), a negative K (it moved the bump
+  // allocator backwards), and poses shorter than the blob's (the runtime read past them).
+  // The golden options, so that without the checks each call really runs.
+  const wrapper = await page.evaluate(async ([co, po]) => {
+    const { Mograph } = await import('./mograph.js');
+    const m = await Mograph.load('mograph.wasm', 'cmu30.mgb');
+    const p = m.pose(40), e = m.pose(676), short = p.subarray(0, 5);
+    const cases = {
+      'pose(2**32)': () => m.pose(2 ** 32),
+      'complete, short poses': () => m.complete(short, short, 90, 3, co, {}),
+      'complete, 90.5 frames': () => m.complete(p, e, 90.5, 3, co, {}),
+      'complete, 2**32 + 90 frames': () => m.complete(p, e, 2 ** 32 + 90, 3, co, {}),
+      'complete, K = -1': () => m.complete(p, e, 90, -1, co, {}),
+      'predict, K = -1': () => m.predict(p, 30, -1, po, {}),
+      'predict, part of a pose': () => m.predict(p.subarray(0, p.length - 3), 30, 3, po, {}),
+    };
+    const out = {};
+    for (const [name, f] of Object.entries(cases)) {
+      try { f(); out[name] = 'returned'; } catch (e) { out[name] = String(e.message); }
+    }
+    out.released = m.next === m.mark;
+    return out;
+  }, [q.options, qp.options]);
+  for (const [name, msg] of Object.entries(wrapper)) {
+    if (name === 'released') { if (msg !== true) fail('wrapper: scratch not released after refused calls'); continue; }
+    if (!/must be (a whole number|poses|whole poses)/.test(msg)) fail(`wrapper: ${name}: ${msg}`);
+  }
+  console.log(`browser-test: the wrapper refuses ${Object.keys(wrapper).length - 1} bad calls, e.g. ${wrapper['pose(2**32)']}`);
   await page.screenshot({ path: path.join(web, 'screenshot.png') });
   if (errors.length) fail(`page errors: ${errors.join('; ')}`);
 } finally {
