@@ -589,6 +589,7 @@ namespace Mograph
             UIntPtr need = Native.mograph_completion_arena_bytes(H, ref options);
             byte[] a = Arena(need);
             UIntPtr found;
+            SameLength(start, end, Status.BadPose, "Complete: poses");
             Native.Check(Native.mograph_complete(H, start, end, Native.Len(start), (uint)frames,
                 ref options, a, need, paths, Native.Len(paths.Length), out found), "mograph_complete");
             return (int)found.ToUInt32();
@@ -646,6 +647,7 @@ namespace Mograph
             int n = frames.Length / Math.Max(3 * Joints, 1);
             UIntPtr need = Native.mograph_restore_arena_bytes(H, ref path, (uint)n);
             byte[] a = Arena(need);
+            SameLength(start, end, Status.BadPose, "Restore: poses");
             Native.Check(Native.mograph_restore(H, ref path, start, end, Native.Len(start),
                 ref options, a, need, frames, Native.Len(frames)), "mograph_restore");
         }
@@ -677,6 +679,15 @@ namespace Mograph
             };
         }
 
+        // The runtime reads as many floats at `end` as `start` has: a shorter `end` would
+        // be read past its end.
+        private static void SameLength(float[] start, float[] end, Status status, string what)
+        {
+            if (start != null && end != null && start.Length != end.Length)
+                throw new MographException(status,
+                    what + ": start has " + start.Length + " floats, end " + end.Length);
+        }
+
         // The floats of `frames` frames of `perFrame` each, as a status (not an
         // OverflowException from a negative or wrapped array size): a restore needs at least
         // 2 frames, and one .NET array holds at most int.MaxValue floats.
@@ -702,6 +713,8 @@ namespace Mograph
             byte[] a = Arena(need);
             int rotationsLen = startRotations != null ? startRotations.Length
                 : endRotations != null ? endRotations.Length : 0;
+            SameLength(start, end, Status.BadPose, "RestoreRotations: poses");
+            SameLength(startRotations, endRotations, Status.BadLength, "RestoreRotations: rotations");
             Native.Check(Native.mograph_restore_rotations(H, ref path, start, end, Native.Len(start),
                 startRotations, endRotations, Native.Len(rotationsLen), ref options, a, need,
                 into.Quaternions, Native.Len(into.Quaternions), into.Translations,

@@ -694,8 +694,7 @@ class Graph:
         frames = _u32(frames, "complete: frames", Status.BAD_OPTION)
         s, n = _floats(start, "start")
         e, n_end = _floats(end, "end")
-        if s is not None and e is not None and n != n_end:
-            raise MographError(Status.BAD_POSE, "complete: start has %d floats, end %d" % (n, n_end))
+        _same_length(s, n, e, n_end, "complete")
         need = _lib().mograph_completion_arena_bytes(self._h, byref(options))
         out = (_Path * max(k, 0))()
         found = c_size_t()
@@ -735,7 +734,8 @@ class Graph:
         frames = _restore_frames(frames, "restore")
         options = RestoreOptions.default() if options is None else options
         s, n = _floats(start, "start")
-        e, _ = _floats(end, "end")
+        e, n_end = _floats(end, "end")
+        _same_length(s, n, e, n_end, "restore")
         positions, view = _float_out(frames * 3 * self.joints)
         need = _lib().mograph_restore_arena_bytes(self._h, byref(c_path), frames)
         _check(
@@ -758,7 +758,8 @@ class Graph:
         c_path = _c_path(path)
         options = RestoreOptions.default() if options is None else options
         s, n = _floats(start, "start")
-        e, _ = _floats(end, "end")
+        e, n_end = _floats(end, "end")
+        _same_length(s, n, e, n_end, "restore_rotations")
         sr, n_sr = _floats(start_rotations, "start_rotations")
         er, n_er = _floats(end_rotations, "end_rotations")
         if sr is not None and er is not None and n_sr != n_er:
@@ -797,6 +798,13 @@ class Graph:
             self.takes,
             self.fps,
         )
+
+
+def _same_length(start, n_start, end, n_end, what):
+    """The runtime reads as many floats at ``end`` as ``start`` has: a shorter end pose
+    would be read past its end."""
+    if start is not None and end is not None and n_start != n_end:
+        raise MographError(Status.BAD_POSE, "%s: start has %d floats, end %d" % (what, n_start, n_end))
 
 
 def _restore_frames(frames, what):

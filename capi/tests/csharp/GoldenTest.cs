@@ -227,6 +227,7 @@ static class GoldenTest
         Check(Throws(() => g.Complete(start, end, frames, k, bad)) == Status.BadOption, name + ": 99 jumps");
         float[] shortPose = new float[start.Length - 3];
         Check(Throws(() => g.Complete(shortPose, end, frames, k, o)) == Status.BadPose, name + ": short pose");
+        Check(Throws(() => g.Complete(start, shortPose, frames, k, o)) == Status.BadPose, name + ": short end pose");
         Check(Throws(() => g.Complete(null, end, frames, k, o)) == Status.NullPointer, name + ": no start pose");
         float[] nan = (float[])start.Clone();
         nan[4] = float.NaN;
@@ -286,6 +287,16 @@ static class GoldenTest
         Check(Throws(() => g.Restore(path, start, end, int.MaxValue, r)) == Status.BadOption,
             name + ": int.MaxValue frames");
         Check(Throws(() => g.NewRotations(-5)) == Status.OutputTooSmall, name + ": -5 rotation frames");
+        // An end pose (or end rotations) shorter than the start's would be read past its end.
+        if (end != null)
+        {
+            float[] shortEnd = new float[end.Length - 3];
+            Check(Throws(() => g.Restore(path, start, shortEnd, frames, r)) == Status.BadPose, name + ": short end pose");
+            Check(Throws(() => g.RestoreRotations(path, start, shortEnd, frames, null, null, r)) == Status.BadPose,
+                name + ": short end pose for the rotations");
+        }
+        Check(Throws(() => g.RestoreRotations(path, start, end, frames, new float[4 * g.SourceJoints],
+            new float[4], r)) == Status.BadLength, name + ": end rotations shorter than the start's");
         // Unity's left-handed frame: forward kinematics of the converted rotations and
         // offsets must land every joint where the mirrored original lands.
         int[] parents = g.SourceParents();

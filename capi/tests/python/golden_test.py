@@ -137,6 +137,13 @@ def check_paths(t, name, g, paths, start, end, r):
     check(again.positions == motion.positions, name + ": a nested start pose restores the same motion")
     compare_rotations(t, name, g, paths[0], start, end, r)
     # Too few frames is the runtime's own status (0 used to reach it as a NULL output).
+    # An end pose shorter than the start would be read past its end.
+    short_end = list(end)[:-3] if end is not None else None
+    if short_end is not None:
+        check(throws(lambda: g.restore(paths[0], start, short_end, frames, r)) == Status.BAD_POSE, "a short end pose")
+        if g.source_joints > 0:
+            bad = throws(lambda: g.restore_rotations(paths[0], start, short_end, frames))
+            check(bad == Status.BAD_POSE, "a short end pose for the rotations")
     too_few, unfit = Status.OUTPUT_TOO_SMALL, Status.BAD_OPTION
     for bad, status in [(0, too_few), (1, too_few), (-1, unfit), (2**32 + frames, unfit)]:
         check(throws(lambda: g.restore(paths[0], start, end, bad, r)) == status, "restore %d frames" % bad)
@@ -228,6 +235,7 @@ def run_completion(t, g):
         name + ": 99 jumps",
     )
     check(throws(lambda: g.complete(start[:-3], end, frames, k, o)) == Status.BAD_POSE, name + ": short pose")
+    check(throws(lambda: g.complete(start, end[:-3], frames, k, o)) == Status.BAD_POSE, name + ": short end pose")
     check(throws(lambda: g.complete(None, end, frames, k, o)) == Status.NULL_POINTER, name + ": no start pose")
     nan = list(start)
     nan[4] = float("nan")
