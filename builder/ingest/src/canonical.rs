@@ -313,7 +313,9 @@ impl JointMap {
     pub fn read(path: &std::path::Path) -> anyhow::Result<JointMap> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        JointMap::parse(&text).map_err(|e| anyhow::anyhow!("joint map {}: {e}", path.display()))
+        // A byte order mark (Windows editors) is not part of the first line.
+        let text = text.trim_start_matches('\u{feff}');
+        JointMap::parse(text).map_err(|e| anyhow::anyhow!("joint map {}: {e}", path.display()))
     }
 
     /// Source joint indices on `skel`, or the first name it lacks.
@@ -713,6 +715,14 @@ pub(crate) mod tests {
     fn joint_map_errors_name_the_line() {
         let full: String = JOINTS.iter().map(|j| format!("{j} = src_{j}\n")).collect();
         assert_eq!(JointMap::parse(&full).unwrap().sources.len(), 17);
+        // A map file saved with a byte order mark reads the same.
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("rig.map");
+        std::fs::write(&file, format!("\u{feff}{full}")).unwrap();
+        assert_eq!(
+            JointMap::read(&file).unwrap(),
+            JointMap::parse(&full).unwrap()
+        );
         let cases = [
             (
                 full.replace("Hips = src_Hips", "Pelvis = src_Hips"),

@@ -191,7 +191,8 @@ pub fn load(path: &Path, text: &str, opts: &LoadOptions) -> Result<Motion, Inges
     };
     let skel_text = std::fs::read_to_string(&skel_path)
         .map_err(|e| IngestError::new(&skel_path, None, IngestErrorKind::Io, e.to_string()))?;
-    let skel = parse_expmap_skeleton(&skel_path, &skel_text)?;
+    let skel_text = skel_text.trim_start_matches('\u{feff}');
+    let skel = parse_expmap_skeleton(&skel_path, skel_text)?;
     from_values(path, &skel, &values, width)
 }
 

@@ -283,6 +283,9 @@ pub fn detect(path: &Path, head: &[u8]) -> Detected {
     Detected::NotMotion("not BVH, DeepMimic JSON or exp-map CSV (e.g. a label list)".into())
 }
 
+/// The UTF-8 byte order mark, which some exporters write at the start of a text file.
+const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
 /// Read a whole file, transparently un-gzipping it when it starts with the gzip magic.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>, IngestError> {
     let raw = std::fs::read(path)
@@ -311,6 +314,8 @@ pub fn load_file(path: &Path, opts: &LoadOptions) -> Result<Motion, IngestError>
 /// Load motion from bytes already read (and un-gzipped); `path` names it in errors and is
 /// where companion files (URDF, skeleton files) are searched from.
 pub fn load_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Motion, IngestError> {
+    // Windows tools may start a text file with a UTF-8 byte order mark; no parser expects it.
+    let bytes = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(IngestError::new(
             path,
@@ -485,6 +490,28 @@ mod tests {
                 "{}",
                 p.display()
             );
+        }
+    }
+
+    /// A byte order mark in front (as Windows tools write one) reads the same motion, in
+    /// each text format. Before, the BVH reader said `expected HIERARCHY, found
+    /// "\u{feff}HIERARCHY"`.
+    #[test]
+    fn a_byte_order_mark_is_skipped() {
+        let opts = LoadOptions::default();
+        for rel in [
+            "cmu/02_01.bvh",
+            "deepmimic/humanoid3d_kick.txt",
+            "cmu-expmap/running/running_1.txt.gz",
+        ] {
+            let path = bundled_data(rel);
+            let plain = read_bytes(&path).unwrap();
+            let marked = [UTF8_BOM, &plain].concat();
+            let (a, b) = (
+                load_bytes(&path, &plain, &opts).unwrap(),
+                load_bytes(&path, &marked, &opts).unwrap_or_else(|e| panic!("{rel}: {e}")),
+            );
+            assert_eq!(a.positions, b.positions, "{rel}");
         }
     }
 
