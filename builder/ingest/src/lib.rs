@@ -493,17 +493,20 @@ mod tests {
         }
     }
 
+    /// A bundled file of each text format: BVH, DeepMimic JSON, gzipped exp-map CSV.
+    const ONE_OF_EACH_FORMAT: [&str; 3] = [
+        "cmu/02_01.bvh",
+        "deepmimic/humanoid3d_kick.txt",
+        "cmu-expmap/running/running_1.txt.gz",
+    ];
+
     /// A byte order mark in front (as Windows tools write one) reads the same motion, in
     /// each text format. Before, the BVH reader said `expected HIERARCHY, found
     /// "\u{feff}HIERARCHY"`.
     #[test]
     fn a_byte_order_mark_is_skipped() {
         let opts = LoadOptions::default();
-        for rel in [
-            "cmu/02_01.bvh",
-            "deepmimic/humanoid3d_kick.txt",
-            "cmu-expmap/running/running_1.txt.gz",
-        ] {
+        for rel in ONE_OF_EACH_FORMAT {
             let path = bundled_data(rel);
             let plain = read_bytes(&path).unwrap();
             let marked = [UTF8_BOM, &plain].concat();
@@ -519,11 +522,7 @@ mod tests {
     #[test]
     fn never_panics_on_cut_or_edited_files() {
         let opts = LoadOptions::default();
-        for rel in [
-            "cmu/02_01.bvh",
-            "deepmimic/humanoid3d_kick.txt",
-            "cmu-expmap/running/running_1.txt.gz",
-        ] {
+        for rel in ONE_OF_EACH_FORMAT {
             let path = bundled_data(rel);
             let full = read_bytes(&path).unwrap();
             let bytes = &full[..full.len().min(40_000)];
