@@ -167,6 +167,10 @@ fn png_bytes(pixels: &[u8], w: u32, h: u32) -> anyhow::Result<Vec<u8>> {
 /// honours; each GIF frame shows the source frame nearest its time, so playback runs at
 /// the motion's own speed whatever its frame rate.
 const GIF_DELAY_CS: u16 = 4;
+/// The longest animation drawn: 600 s, the longest completion the CLI makes, at 25 GIF
+/// frames a second. A result file claiming a tiny frame rate (or thousands of seconds)
+/// would otherwise keep the encoder busy for hours.
+const MAX_GIF_FRAMES: usize = 15_000;
 /// Width and height of one clip's cell, pixels.
 const CELL: (u32, u32) = (200, 250);
 /// Band above the cells for captions, and below them for the clock, pixels.
@@ -215,6 +219,11 @@ pub fn animate(path: &Path, clips: &[Clip], parents: &[i32], fps: f32) -> anyhow
     let seconds = (longest - 1) as f32 / fps;
     let step = f32::from(GIF_DELAY_CS) / 100.0;
     let count = (seconds / step).floor() as usize + 1;
+    ensure!(
+        count <= MAX_GIF_FRAMES,
+        "{longest} frames at {fps} fps play for {seconds:.0} s: an animation is at most {} s; draw a filmstrip (.png) instead",
+        MAX_GIF_FRAMES / 25
+    );
     let (w, h) = (CELL.0 * clips.len() as u32, CELL.1 + 2 * BAND);
     let views: Vec<SideView> = clips
         .iter()
@@ -376,6 +385,11 @@ mod tests {
         assert!(animate(&path, &[clip(&empty)], &[-1], 30.0).is_err());
         assert!(animate(&path, &[clip(&one)], &[-1], f32::NAN).is_err());
         assert!(animate(&path, &[clip(&one)], &[-1], 0.0).is_err());
+        // A tiny frame rate used to keep the encoder busy for good (1e-9 fps: 5e10 GIF frames).
+        let e = animate(&path, &[clip(&one)], &[-1], 1e-9)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at most 600 s"), "{e}");
         assert!(!path.exists(), "nothing written on error");
     }
 }
