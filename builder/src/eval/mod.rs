@@ -153,8 +153,14 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
     let (blob, curve) = match &spec.graph {
         Some(g) => {
             let bytes = read_graph(g, train.fps)?;
-            let curve =
-                PenaltyCurve::of_blob(&Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?);
+            let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+            if let Some(take) = test_take_in_graph(&test, &blob) {
+                bail!(
+                    "test take {take} is in the graph {}: a graph for the tables must be built from the train part only",
+                    g.display()
+                );
+            }
+            let curve = PenaltyCurve::of_blob(&blob);
             (bytes, Some(curve))
         }
         None if build_graph => {
@@ -177,6 +183,46 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
         },
         curve,
     })
+}
+
+/// The first test take whose frames the graph holds, compared root-relative and within the
+/// blob's 16-bit quantization: names cannot tell (a take may be stored under another path,
+/// and CMU's train and test folders both have a `walking_1`), and a graph built from data
+/// that includes the test part would score the tables on its own frames. A take counts as
+/// held when its frames at a quarter, half and three quarters of its length are all in the
+/// graph; frames of different takes are centimetres apart.
+fn test_take_in_graph(test: &LoadedDatabase, blob: &Blob) -> Option<String> {
+    let j = test.joints;
+    if j == 0 || j != blob.joints() {
+        return None;
+    }
+    let relative = |pose: &[[f32; 3]]| -> Vec<[f32; 3]> {
+        let root = pose[0];
+        pose.iter()
+            .map(|p| [p[0] - root[0], p[1] - root[1], p[2] - root[2]])
+            .collect()
+    };
+    let mut buf = vec![[0.0f32; 3]; j];
+    let graph: Vec<Vec<[f32; 3]>> = (0..blob.frames())
+        .filter_map(|f| blob.pose(f, &mut buf).map(|()| relative(&buf)))
+        .collect();
+    let held = |probe: &[[f32; 3]]| {
+        let probe = relative(probe);
+        graph.iter().any(|g| {
+            g.iter()
+                .zip(&probe)
+                .all(|(a, b)| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3))
+        })
+    };
+    let mut first = 0;
+    for (name, frames) in &test.sequences {
+        let frame = |q: usize| &test.positions[(first + frames * q / 4) * j..][..j];
+        if *frames > 0 && [2, 1, 3].into_iter().all(|q| held(frame(q))) {
+            return Some(name.clone());
+        }
+        first += frames;
+    }
+    None
 }
 
 /// Reads a graph and checks it is at the data's frame rate.
@@ -370,6 +416,23 @@ mod tests {
             .unwrap_or_default();
         assert!(e.contains("30 fps graph") && e.contains("50 fps"), "{e}");
         assert!(read_graph(&g, 30.0).is_ok());
+        // The graph given for the right split is taken; given with the parts swapped, its
+        // own takes would be the test part, which is refused by content, not by name.
+        let given = DataSpec {
+            graph: Some(g.clone()),
+            ..spec(30.0)
+        };
+        assert!(prepare(&given, true).is_ok());
+        let swapped = DataSpec {
+            train: given.test.clone(),
+            test: given.train.clone(),
+            ..given
+        };
+        let e = prepare(&swapped, true).err().map(|e| e.to_string());
+        assert!(
+            e.as_deref().is_some_and(|e| e.contains("is in the graph")),
+            "{e:?}"
+        );
 
         let p = prediction::evaluate(
             &data,
