@@ -312,6 +312,19 @@ fn bench_bad_arguments_fail_first() {
     }
 }
 
+/// `bench --graph` takes every input as a query take: a graph built from one of them (or
+/// at another rate) is refused, not benchmarked on its own frames.
+#[test]
+fn bench_refuses_a_graph_holding_its_query_takes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let golden = root.join("tests/golden/cmu30.mgb").display().to_string();
+    let take = root.join("data/cmu/131_02.bvh").display().to_string();
+    let e = fails_cleanly(&["bench", &take, "--graph", &golden, "--fps", "30"]);
+    assert!(e.contains("131_02.bvh is in the graph"), "{e}");
+    let e = fails_cleanly(&["bench", &take, "--graph", &golden]);
+    assert!(e.contains("30 fps graph"), "{e}");
+}
+
 #[test]
 fn render_bad_inputs() {
     let f = Files::new();

@@ -270,7 +270,18 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         },
     )?;
     let prebuilt = match &a.graph {
-        Some(g) => Some(crate::cli::inspect::read_blob(g)?),
+        // At the inputs' rate, and holding none of them: they are all query takes.
+        Some(g) => {
+            let bytes = crate::eval::read_graph(g, all.fps)?;
+            let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+            if let Some(take) = crate::eval::test_take_in_graph(&all, &blob) {
+                anyhow::bail!(
+                    "take {take} is in the graph {}: with --graph give only takes it was not built from",
+                    g.display()
+                );
+            }
+            Some(bytes)
+        }
         None => None,
     };
     let test = if prebuilt.is_some() {

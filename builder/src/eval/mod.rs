@@ -191,7 +191,7 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
 /// that includes the test part would score the tables on its own frames. A take counts as
 /// held when its frames at a quarter, half and three quarters of its length are all in the
 /// graph; frames of different takes are centimetres apart.
-fn test_take_in_graph(test: &LoadedDatabase, blob: &Blob) -> Option<String> {
+pub fn test_take_in_graph(test: &LoadedDatabase, blob: &Blob) -> Option<String> {
     let j = test.joints;
     if j == 0 || j != blob.joints() {
         return None;
