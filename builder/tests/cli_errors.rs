@@ -321,7 +321,10 @@ fn bench_refuses_a_graph_holding_its_query_takes() {
     let take = root.join("data/cmu/131_02.bvh").display().to_string();
     let e = fails_cleanly(&["bench", &take, "--graph", &golden, "--fps", "30"]);
     assert!(e.contains("131_02.bvh is in the graph"), "{e}");
+    // Without --fps the takes are read at the graph's rate; another rate is refused.
     let e = fails_cleanly(&["bench", &take, "--graph", &golden]);
+    assert!(e.contains("131_02.bvh is in the graph"), "{e}");
+    let e = fails_cleanly(&["bench", &take, "--graph", &golden, "--fps", "60"]);
     assert!(e.contains("30 fps graph"), "{e}");
 }
 

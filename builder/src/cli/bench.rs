@@ -34,7 +34,7 @@ pub struct BenchArgs {
     /// Completion length in seconds.
     #[arg(long, default_value_t = 5.0)]
     pub seconds: f32,
-    /// Resample to this rate.
+    /// Resample to this rate (with `--graph`: the graph's rate unless given).
     #[arg(long)]
     pub fps: Option<f32>,
     /// Map the takes onto the canonical joints with this file, for a rig no built-in
@@ -261,10 +261,23 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 /// Runs `mograph bench`.
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     check_args(&a)?;
+    // A prebuilt graph sets the rate the inputs are read at (unless --fps says otherwise,
+    // which `read_graph` then refuses): its frames are what the seconds are counted in.
+    let graph_fps = match &a.graph {
+        Some(g) => {
+            let bytes = crate::cli::inspect::read_blob(g)?;
+            Some(
+                Blob::open(&bytes)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?
+                    .fps(),
+            )
+        }
+        None => None,
+    };
     let all = pipeline::load(
         &a.inputs,
         &BuildOptions {
-            fps: a.fps,
+            fps: a.fps.or(graph_fps),
             joint_map: crate::query::read_joint_map(a.joint_map.as_deref())?,
             ..Default::default()
         },
