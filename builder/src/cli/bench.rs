@@ -258,20 +258,22 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
+/// A blob's view, its error as an `anyhow` one.
+fn open_blob(bytes: &[u8]) -> anyhow::Result<Blob<'_>> {
+    Blob::open(bytes).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
 /// Runs `mograph bench`.
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     check_args(&a)?;
+    let prebuilt = match &a.graph {
+        Some(g) => Some(crate::cli::inspect::read_blob(g)?),
+        None => None,
+    };
     // A prebuilt graph sets the rate the inputs are read at (unless --fps says otherwise,
-    // which `read_graph` then refuses): its frames are what the seconds are counted in.
-    let graph_fps = match &a.graph {
-        Some(g) => {
-            let bytes = crate::cli::inspect::read_blob(g)?;
-            Some(
-                Blob::open(&bytes)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?
-                    .fps(),
-            )
-        }
+    // which `check_rate` then refuses): its frames are what the seconds are counted in.
+    let graph_fps = match &prebuilt {
+        Some(bytes) => Some(open_blob(bytes)?.fps()),
         None => None,
     };
     let all = pipeline::load(
@@ -282,21 +284,17 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             ..Default::default()
         },
     )?;
-    let prebuilt = match &a.graph {
-        // At the inputs' rate, and holding none of them: they are all query takes.
-        Some(g) => {
-            let bytes = crate::eval::read_graph(g, all.fps)?;
-            let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
-            if let Some(take) = crate::eval::test_take_in_graph(&all, &blob) {
-                anyhow::bail!(
-                    "take {take} is in the graph {}: with --graph give only takes it was not built from",
-                    g.display()
-                );
-            }
-            Some(bytes)
+    // Every input is a query take: the graph must hold none of them.
+    if let (Some(g), Some(bytes)) = (&a.graph, &prebuilt) {
+        let blob = open_blob(bytes)?;
+        crate::eval::check_rate(g, &blob, all.fps)?;
+        if let Some(take) = crate::eval::test_take_in_graph(&all, &blob) {
+            anyhow::bail!(
+                "take {take} is in the graph {}: with --graph give only takes it was not built from",
+                g.display()
+            );
         }
-        None => None,
-    };
+    }
     let test = if prebuilt.is_some() {
         all.subset(|_| true)
     } else {

@@ -228,7 +228,16 @@ pub fn test_take_in_graph(test: &LoadedDatabase, blob: &Blob) -> Option<String> 
 /// Reads a graph and checks it is at the data's frame rate.
 pub fn read_graph(path: &Path, fps: f32) -> anyhow::Result<Vec<u8>> {
     let bytes = crate::cli::inspect::read_blob(path)?;
-    let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+    check_rate(
+        path,
+        &Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?,
+        fps,
+    )?;
+    Ok(bytes)
+}
+
+/// Checks that the graph read from `path` is at the data's frame rate.
+pub fn check_rate(path: &Path, blob: &Blob, fps: f32) -> anyhow::Result<()> {
     if (blob.fps() - fps).abs() > 1e-3 {
         bail!(
             "{} is a {} fps graph but the data is read at {} fps: build the graph at that rate (mograph build --fps {}) or pass --fps {}",
@@ -239,7 +248,7 @@ pub fn read_graph(path: &Path, fps: f32) -> anyhow::Result<Vec<u8>> {
             blob.fps()
         );
     }
-    Ok(bytes)
+    Ok(())
 }
 
 /// A tiny deterministic generator (evaluations must pick the same windows every run).
