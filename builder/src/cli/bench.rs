@@ -376,7 +376,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         };
         let build_s = t.elapsed().as_secs_f64();
         last_blob = Some(bytes.clone());
-        let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let blob = open_blob(&bytes)?;
         let frames = blob.frames();
 
         // Pose search: exact versus hashed, recall of the exact top 10.
@@ -487,7 +487,7 @@ fn predictions(
     rng: &mut Lcg,
 ) -> anyhow::Result<()> {
     use mograph_runtime::search::{PredictionJob, PredictionOptions};
-    let blob = Blob::open(bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let blob = open_blob(bytes)?;
     let j = blob.joints();
     let horizon = (2.0 * blob.fps()).round() as u32;
     let takes: Vec<usize> = (0..test.sequences.len())
