@@ -127,7 +127,7 @@ class Search(_Fields):
 
     @classmethod
     def hashed(cls, probes, rerank):
-        return cls(1, probes, rerank)
+        return cls.exact().replace(mode=1, probes=probes, rerank=rerank)
 
     @classmethod
     def default(cls, **changes):

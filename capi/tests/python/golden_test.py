@@ -470,6 +470,7 @@ def main():
         throws(lambda: mograph.CompletionOptions.default(max_jumps=2**32 + 4)) == Status.BAD_OPTION,
         "max_jumps 2**32 + 4 is not 4",
     )
+    check(throws(lambda: mograph.Search.hashed(2**32 + 3, 256)) == Status.BAD_OPTION, "probes 2**32 + 3 is not 3")
     check(
         throws(lambda: g.complete(pose, pose, 2**32 + 90, 1)) == Status.BAD_OPTION,
         "a completion of 2**32 + 90 frames is not one of 90",
