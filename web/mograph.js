@@ -26,6 +26,12 @@ function u32(v, what, min = 0) {
   return v;
 }
 
+// MographSearch as three u32 words: mode (0 exact, 1 hashed), probes, rerank.
+function searchWords(search) {
+  return [['u', 'search.kind', search.kind === 'hashed' ? 1 : 0],
+    ['u', 'search.probes', search.probes || 0], ['u', 'search.rerank', search.rerank || 0]];
+}
+
 export class Mograph {
   static async load(wasmUrl, blobUrl) {
     const [wasm, blob] = await Promise.all([
@@ -85,10 +91,12 @@ export class Mograph {
   check(status, what) {
     if (status !== 0) throw new Error(`${what}: status ${status} (${STATUS[status] || 'unknown'})`);
   }
-  putWords(words) { // [[kind, value]]: 'u' u32, 'f' f32
+  putWords(words) { // [[kind, name, value]]: 'u' u32, 'f' f32; a struct of 4-byte fields
+    // A u32 field is checked first: setUint32 would keep the low bits of 2**32 + 4.
+    words.forEach(([k, name, v]) => { if (k === 'u') u32(v, `option ${name}`); });
     const at = this.alloc(words.length * 4);
     const dv = this.dv();
-    words.forEach(([k, v], i) => (k === 'f' ? dv.setFloat32(at + 4 * i, v, true) : dv.setUint32(at + 4 * i, v, true)));
+    words.forEach(([k, , v], i) => (k === 'f' ? dv.setFloat32(at + 4 * i, v, true) : dv.setUint32(at + 4 * i, v, true)));
     return at;
   }
   putFloats(f32) {
@@ -183,9 +191,10 @@ export class Mograph {
       const last = hp + (history.length - n) * 4;
       const ro = this.putRestore(r);
       const opts = this.putWords([
-        ['u', o.max_jumps], ['u', o.beam], ['u', o.start_candidates], ['u', o.start_pool],
-        ['u', o.search.kind === 'hashed' ? 1 : 0], ['u', o.search.probes || 0], ['u', o.search.rerank || 0],
-        ['f', o.alpha], ['u', o.min_segment], ['f', o.max_overlap], ['u', o.finished], ['u', o.spread_pool],
+        ['u', 'max_jumps', o.max_jumps], ['u', 'beam', o.beam], ['u', 'start_candidates', o.start_candidates],
+        ['u', 'start_pool', o.start_pool], ...searchWords(o.search), ['f', 'alpha', o.alpha],
+        ['u', 'min_segment', o.min_segment], ['f', 'max_overlap', o.max_overlap], ['u', 'finished', o.finished],
+        ['u', 'spread_pool', o.spread_pool],
       ]);
       const need = x.mograph_prediction_arena_bytes(opts) >>> 0;
       const out = this.alloc(k * PATH_BYTES);
@@ -222,11 +231,12 @@ export class Mograph {
       const ep = this.putFloats(end);
       const ro = this.putRestore(r);
       const opts = this.putWords([
-        ['u', o.max_jumps], ['u', o.beam], ['u', o.start_candidates], ['u', o.end_candidates],
-        ['u', o.candidate_pool], ['u', o.search.kind === 'hashed' ? 1 : 0],
-        ['u', o.search.probes || 0], ['u', o.search.rerank || 0], ['f', o.speed_tolerance],
-        ['u', o.min_segment], ['f', o.max_overlap], ['f', o.duration_weight], ['u', o.finished],
-        ['f', o.slide_weight || 0], ['f', o.placement_weight || 0],
+        ['u', 'max_jumps', o.max_jumps], ['u', 'beam', o.beam], ['u', 'start_candidates', o.start_candidates],
+        ['u', 'end_candidates', o.end_candidates], ['u', 'candidate_pool', o.candidate_pool],
+        ...searchWords(o.search), ['f', 'speed_tolerance', o.speed_tolerance],
+        ['u', 'min_segment', o.min_segment], ['f', 'max_overlap', o.max_overlap],
+        ['f', 'duration_weight', o.duration_weight], ['u', 'finished', o.finished],
+        ['f', 'slide_weight', o.slide_weight || 0], ['f', 'placement_weight', o.placement_weight || 0],
       ]);
       const arenaBytes = x.mograph_completion_arena_bytes(this.h, opts) >>> 0;
       const arena = this.alloc(arenaBytes);

@@ -198,6 +198,8 @@ try {
       'complete, K = -1': () => m.complete(p, e, 90, -1, co, {}),
       'predict, K = -1': () => m.predict(p, 30, -1, po, {}),
       'predict, part of a pose': () => m.predict(p.subarray(0, p.length - 3), 30, 3, po, {}),
+      'complete, max_jumps 2**32 + 4': () => m.complete(p, e, 90, 3, { ...co, max_jumps: 2 ** 32 + 4 }, {}),
+      'predict, 2.5 probes': () => m.predict(p, 30, 3, { ...po, search: { ...po.search, probes: 2.5 } }, {}),
     };
     const out = {};
     for (const [name, f] of Object.entries(cases)) {
