@@ -24,10 +24,35 @@ M=./target/release/mograph
 
 bn=$DATA/bandai-namco-research
 ls "$bn"/dataset-1/*.bvh.gz "$bn"/dataset-2/*.bvh.gz | sort > "$OUT/bn-all.txt"
+# Two pairs of Bandai Namco takes share frames: dataset-2's walk-turn-left_normal_033
+# repeats 135 frames of _029, and walk-turn-right_normal_033 125 frames of _029 (`mograph
+# eval` refuses a test take that repeats frames of the train part). A take whose partner
+# is in the train part is dropped from the test part, so the splits stay the NR % 5 ones.
+partner() { # a take of one of those pairs -> the other one
+  case "$1" in
+    *_029.bvh.gz) echo "${1%_029.bvh.gz}_033.bvh.gz" ;;
+    *_033.bvh.gz) echo "${1%_033.bvh.gz}_029.bvh.gz" ;;
+  esac
+}
+held_out() { # test list, train list: the test list without takes sharing frames with train
+  local t
+  while read -r t; do
+    case "$t" in
+      */dataset-2_walk-turn-left_normal_029.bvh.gz | */dataset-2_walk-turn-left_normal_033.bvh.gz | \
+        */dataset-2_walk-turn-right_normal_029.bvh.gz | */dataset-2_walk-turn-right_normal_033.bvh.gz)
+        grep -qxF "$(partner "$t")" "$2" && { echo "note: $(basename "$t") shares frames with a training take: not a test take" >&2; continue; } ;;
+    esac
+    echo "$t"
+  done < "$1"
+}
 awk 'NR % 5 == 1' "$OUT/bn-all.txt" > "$OUT/bn-test.txt"
 awk 'NR % 5 != 1' "$OUT/bn-all.txt" > "$OUT/bn-train.txt"
 awk 'NR % 5 == 0' "$OUT/bn-all.txt" > "$OUT/bn-net-test.txt"
 awk 'NR % 5 != 0' "$OUT/bn-all.txt" > "$OUT/bn-net-train.txt"
+for split in bn bn-net; do
+  held_out "$OUT/$split-test.txt" "$OUT/$split-train.txt" > "$OUT/$split-test.kept"
+  mv "$OUT/$split-test.kept" "$OUT/$split-test.txt"
+done
 cmu=$DATA/cmu-expmap-dmgnn/train
 find "$cmu" -name '*.txt.gz' | sort > "$OUT/cmu-all.txt"
 grep -E '_5\.txt\.gz$|directing_traffic_4\.txt\.gz$' "$OUT/cmu-all.txt" > "$OUT/cmu-test.txt"
@@ -38,6 +63,8 @@ grep '_4\.txt' "$OUT/cmu-train.txt" > "$OUT/cmu-val-test.txt"
 grep -v '_4\.txt' "$OUT/cmu-train.txt" > "$OUT/cmu-val-train.txt"
 awk 'NR % 4 == 1' "$OUT/bn-train.txt" > "$OUT/bn-val-test.txt"
 awk 'NR % 4 != 1' "$OUT/bn-train.txt" > "$OUT/bn-val-train.txt"
+held_out "$OUT/bn-val-test.txt" "$OUT/bn-val-train.txt" > "$OUT/bn-val-test.kept"
+mv "$OUT/bn-val-test.kept" "$OUT/bn-val-test.txt"
 
 # The network column's network: trained on the bn-net-train takes, held out from bn-net-test
 # (made from Bandai Namco data, so it stays out of the repository; see data/nets/README.md).

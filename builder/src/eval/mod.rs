@@ -149,6 +149,17 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
             s.0
         );
     }
+    // The same motion under another name (a copy, or frames one take repeats of another).
+    let train_poses: Vec<Vec<[f32; 3]>> = train
+        .positions
+        .chunks_exact(train.joints.max(1))
+        .map(root_relative)
+        .collect();
+    if let Some(take) = first_take_held_in(&test, &train_poses) {
+        bail!(
+            "test take {take} repeats frames of the train part (at a quarter, half and three quarters of it): the test part must be held out"
+        );
+    }
     let t = std::time::Instant::now();
     let (blob, curve) = match &spec.graph {
         Some(g) => {
@@ -185,33 +196,35 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
     })
 }
 
-/// The first test take whose frames the graph holds, compared root-relative and within the
-/// blob's 16-bit quantization: names cannot tell (a take may be stored under another path,
-/// and CMU's train and test folders both have a `walking_1`), and a graph built from data
-/// that includes the test part would score the tables on its own frames. A take counts as
-/// held when its frames at a quarter, half and three quarters of its length are all in the
-/// graph; frames of different takes are centimetres apart.
+/// The first test take whose frames the graph holds (see [`first_take_held_in`]).
 pub fn test_take_in_graph(test: &LoadedDatabase, blob: &Blob) -> Option<String> {
-    let j = test.joints;
-    if j == 0 || j != blob.joints() {
+    if test.joints != blob.joints() {
         return None;
     }
-    let relative = |pose: &[[f32; 3]]| -> Vec<[f32; 3]> {
-        let root = pose[0];
-        pose.iter()
-            .map(|p| [p[0] - root[0], p[1] - root[1], p[2] - root[2]])
-            .collect()
-    };
-    let mut buf = vec![[0.0f32; 3]; j];
-    let graph: Vec<Vec<[f32; 3]>> = (0..blob.frames())
-        .filter_map(|f| blob.pose(f, &mut buf).map(|()| relative(&buf)))
+    let mut buf = vec![[0.0f32; 3]; blob.joints()];
+    let poses: Vec<Vec<[f32; 3]>> = (0..blob.frames())
+        .filter_map(|f| blob.pose(f, &mut buf).map(|()| root_relative(&buf)))
         .collect();
+    first_take_held_in(test, &poses)
+}
+
+/// The first take of `test` whose frames at a quarter, half and three quarters of its
+/// length are all among `poses` (root-relative, within 1 mm: the blob's 16-bit
+/// quantization; frames of different takes are centimetres apart). Names cannot tell: a
+/// take may be stored under another path, CMU's train and test folders both have a
+/// `walking_1`, and two Bandai Namco takes repeat 135 and 125 frames of two others.
+pub fn first_take_held_in(test: &LoadedDatabase, poses: &[Vec<[f32; 3]>]) -> Option<String> {
+    let j = test.joints;
+    if j == 0 {
+        return None;
+    }
     let held = |probe: &[[f32; 3]]| {
-        let probe = relative(probe);
-        graph.iter().any(|g| {
-            g.iter()
-                .zip(&probe)
-                .all(|(a, b)| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3))
+        let probe = root_relative(probe);
+        poses.iter().any(|g| {
+            g.len() == j
+                && g.iter()
+                    .zip(&probe)
+                    .all(|(a, b)| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3))
         })
     };
     let mut first = 0;
@@ -223,6 +236,14 @@ pub fn test_take_in_graph(test: &LoadedDatabase, blob: &Blob) -> Option<String> 
         first += frames;
     }
     None
+}
+
+/// A pose with the root joint's position taken off every joint.
+fn root_relative(pose: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    let root = pose.first().copied().unwrap_or_default();
+    pose.iter()
+        .map(|p| [p[0] - root[0], p[1] - root[1], p[2] - root[2]])
+        .collect()
 }
 
 /// Reads a graph and checks it is at the data's frame rate.
@@ -440,6 +461,23 @@ mod tests {
         let e = prepare(&swapped, true).err().map(|e| e.to_string());
         assert!(
             e.as_deref().is_some_and(|e| e.contains("is in the graph")),
+            "{e:?}"
+        );
+        // A training take under another name is not a test take either (two Bandai Namco
+        // takes repeat frames of two others).
+        let copy = dir.path().join("copy_of_walking_1.txt.gz");
+        std::fs::copy(&given.train[0], &copy).unwrap();
+        let skeleton = "skeleton_cmu38.txt"; // the exp-map reader looks for it beside the take
+        let bundled = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../data/cmu-expmap");
+        std::fs::copy(bundled.join(skeleton), dir.path().join(skeleton)).unwrap();
+        let copied = DataSpec {
+            test: vec![copy],
+            ..spec(30.0)
+        };
+        let e = prepare(&copied, false).err().map(|e| e.to_string());
+        assert!(
+            e.as_deref()
+                .is_some_and(|e| e.contains("repeats frames of the train part")),
             "{e:?}"
         );
 
