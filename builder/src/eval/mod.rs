@@ -163,8 +163,9 @@ pub fn prepare(spec: &DataSpec, build_graph: bool) -> anyhow::Result<EvalData> {
     let t = std::time::Instant::now();
     let (blob, curve) = match &spec.graph {
         Some(g) => {
-            let bytes = read_graph(g, train.fps)?;
+            let bytes = crate::cli::inspect::read_blob(g)?;
             let blob = Blob::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+            check_rate(g, &blob, train.fps)?;
             if let Some(take) = test_take_in_graph(&test, &blob) {
                 bail!(
                     "test take {take} is in the graph {}: a graph for the tables must be built from the train part only",
